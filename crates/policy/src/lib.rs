@@ -1,0 +1,1 @@
+//! PhaseLoRA policy (work in progress).

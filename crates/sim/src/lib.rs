@@ -1,0 +1,1 @@
+//! Simulation (work in progress).

@@ -1,0 +1,1 @@
+//! URDF loader (work in progress).
