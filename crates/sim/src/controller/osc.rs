@@ -1,0 +1,150 @@
+//! Operational-space pose controller, robosuite 1.4.1 `OSC_POSE` with `control_delta = true`
+//! (`robosuite/controllers/osc.py`; facts in `shared/reference/libero.md` section 6).
+//!
+//! - `set_goal` (first substep of a control step): the action's first 6 entries, already clipped
+//!   to [-1, 1], are scaled to 0.05 m / 0.5 rad per unit; goal position = current site position +
+//!   delta (world frame); goal orientation = R(axis-angle) * current orientation, kept unchanged
+//!   when all three rotation entries are zero.
+//! - `torques` (every substep): `F = kp (p* - p) - kd v`, `T = kp e_ori - kd w` with
+//!   `e_ori = 0.5 sum_i r_i x r*_i` (columns of the rotation matrices), uncoupled wrench
+//!   `[Lambda_pos F; Lambda_ori T]`, `tau = J^T wrench + g(q)`, clipped to the torque limits.
+//!   The Piper has 6 joints, so there is no nullspace term. robosuite's `qfrc_bias` also holds
+//!   Coriolis terms; here only gravity is compensated (Coriolis torques at these speeds are
+//!   below 1% of the command; documented in the crate README).
+
+use crate::robot::ArmDynamics;
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
+
+/// Gains and scaling of the controller (robosuite's `osc_pose.json` defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OscConfig {
+    /// Stiffness (same for position and orientation), robosuite `kp = 150`.
+    pub kp: f64,
+    /// Damping ratio; `kd = 2 sqrt(kp) * damping_ratio`.
+    pub damping_ratio: f64,
+    /// Metres per unit of action.
+    pub pos_scale: f64,
+    /// Radians per unit of action.
+    pub rot_scale: f64,
+}
+
+impl Default for OscConfig {
+    fn default() -> Self {
+        Self {
+            kp: 150.0,
+            damping_ratio: 1.0,
+            pos_scale: 0.05,
+            rot_scale: 0.5,
+        }
+    }
+}
+
+/// Controller state: the current goal pose.
+#[derive(Debug, Clone)]
+pub struct OscPose {
+    config: OscConfig,
+    goal_pos: Option<Vector3<f64>>,
+    goal_rot: Option<Matrix3<f64>>,
+}
+
+/// Inverse of a symmetric positive semi-definite 3 x 3 matrix, damped near singularities
+/// (robosuite uses a pseudo-inverse; the damping keeps the wrench bounded in the same cases).
+fn inv_psd3(m: &Matrix3<f64>) -> Matrix3<f64> {
+    let scale = m.trace().abs().max(1e-12);
+    m.try_inverse()
+        .filter(|inv| {
+            inv.iter().all(|v| v.is_finite()) && m.determinant().abs() > 1e-12 * scale.powi(3)
+        })
+        .unwrap_or_else(|| {
+            (m + Matrix3::identity() * (1e-6 * scale))
+                .try_inverse()
+                .unwrap_or_else(Matrix3::zeros)
+        })
+}
+
+impl OscPose {
+    /// A controller with no goal yet (it holds the current pose until `set_goal`).
+    pub fn new(config: OscConfig) -> Self {
+        Self {
+            config,
+            goal_pos: None,
+            goal_rot: None,
+        }
+    }
+
+    /// Forgets the goal (at reset).
+    pub fn reset(&mut self) {
+        self.goal_pos = None;
+        self.goal_rot = None;
+    }
+
+    /// The current goal, if any.
+    pub fn goal(&self) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+        Some((self.goal_pos?, self.goal_rot?))
+    }
+
+    /// Sets the goal from a clipped delta action `[dx, dy, dz, drx, dry, drz]`.
+    pub fn set_goal(&mut self, delta: &[f32; 6], dyn_: &ArmDynamics) {
+        let d = |i: usize| delta[i] as f64;
+        let dpos = Vector3::new(d(0), d(1), d(2)) * self.config.pos_scale;
+        self.goal_pos = Some(dyn_.site_pos + dpos);
+        let drot = Vector3::new(d(3), d(4), d(5)) * self.config.rot_scale;
+        if drot != Vector3::zeros() {
+            let r = Rotation3::from_scaled_axis(drot);
+            self.goal_rot = Some(r.matrix() * dyn_.site_rot);
+        } else if self.goal_rot.is_none() {
+            self.goal_rot = Some(dyn_.site_rot);
+        }
+    }
+
+    /// Holds the given pose exactly (used to start episodes at rest).
+    pub fn hold(&mut self, dyn_: &ArmDynamics) {
+        self.goal_pos = Some(dyn_.site_pos);
+        self.goal_rot = Some(dyn_.site_rot);
+    }
+
+    /// Joint torques for this substep, clipped to `limits`; returns the torques and whether any
+    /// was clipped.
+    pub fn torques(&mut self, dyn_: &ArmDynamics, limits: &[f32]) -> (DVector<f64>, bool) {
+        let goal_pos = *self.goal_pos.get_or_insert(dyn_.site_pos);
+        let goal_rot = *self.goal_rot.get_or_insert(dyn_.site_rot);
+        let kp = self.config.kp;
+        let kd = 2.0 * kp.sqrt() * self.config.damping_ratio;
+        let force = (goal_pos - dyn_.site_pos) * kp - dyn_.site_linvel * kd;
+        let mut e_ori = Vector3::zeros();
+        for i in 0..3 {
+            e_ori += dyn_.site_rot.column(i).cross(&goal_rot.column(i));
+        }
+        let torque = e_ori * (0.5 * kp) - dyn_.site_angvel * kd;
+
+        let n = dyn_.mass.nrows();
+        let minv = dyn_
+            .mass
+            .clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .unwrap_or_else(|| DMatrix::identity(n, n));
+        let jp = dyn_.jacobian.rows(0, 3).into_owned();
+        let jr = dyn_.jacobian.rows(3, 3).into_owned();
+        let to3 = |m: DMatrix<f64>| Matrix3::from_fn(|r, c| m[(r, c)]);
+        let lambda_pos = inv_psd3(&to3(&jp * &minv * jp.transpose()));
+        let lambda_ori = inv_psd3(&to3(&jr * &minv * jr.transpose()));
+        let f = lambda_pos * force;
+        let t = lambda_ori * torque;
+        let wrench = DVector::from_column_slice(&[f.x, f.y, f.z, t.x, t.y, t.z]);
+        let mut tau = dyn_.jacobian.transpose() * wrench + &dyn_.gravity;
+        if tau.iter().any(|v| !v.is_finite()) {
+            // Never feed NaN to the physics: fall back to gravity compensation alone.
+            tau = dyn_.gravity.map(|g| if g.is_finite() { g } else { 0.0 });
+        }
+        let mut clipped = false;
+        for (v, &lim) in tau.iter_mut().zip(limits) {
+            let lim = lim as f64;
+            if v.abs() > lim {
+                *v = v.clamp(-lim, lim);
+                clipped = true;
+            }
+        }
+        (tau, clipped)
+    }
+}

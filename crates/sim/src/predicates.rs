@@ -1,0 +1,180 @@
+//! LIBERO's goal predicates on the world (`envs/predicates/base_predicates.py`; geometry in
+//! `shared/reference/libero.md` section 4). Positions are body origins; our object origins
+//! are their bottom centres (LIBERO's are the XML body origins, also near the bottom).
+
+use crate::scene::{FixtureKind, PredicateSpec, RegionSpec};
+use crate::world::World;
+use rapier3d::prelude::*;
+
+/// `On(A, B)` xy tolerance (m), LIBERO's `check_ontop`.
+pub const ON_XY_TOLERANCE: f32 = 0.03;
+/// Table-region sites: centre height above the table top (m) and half height, LIBERO
+/// `TargetZone`.
+const REGION_SITE_Z: f32 = 0.02;
+const REGION_SITE_HALF_Z: f32 = 0.0035;
+
+impl World {
+    fn object_index(&self, name: &str) -> Option<usize> {
+        self.objects.iter().position(|o| o.name == name)
+    }
+
+    /// World position of an object's body origin.
+    pub fn object_position(&self, name: &str) -> Option<Vector> {
+        let i = self.object_index(name)?;
+        Some(self.phys.bodies[self.objects[i].body].translation())
+    }
+
+    /// Whether any collider of body `a` touches any collider of body `b` (an active contact).
+    pub fn bodies_in_contact(&self, a: RigidBodyHandle, b: RigidBodyHandle) -> bool {
+        let Some(body_a) = self.phys.bodies.get(a) else {
+            return false;
+        };
+        body_a.colliders().iter().any(|&ca| {
+            self.phys.narrow_phase.contact_pairs_with(ca).any(|pair| {
+                let other = if pair.collider1 == ca {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                pair.has_any_active_contact()
+                    && self.phys.colliders.get(other).and_then(|c| c.parent()) == Some(b)
+            })
+        })
+    }
+
+    fn table_body(&self) -> Option<RigidBodyHandle> {
+        self.phys.colliders.get(self.table).and_then(|c| c.parent())
+    }
+
+    /// Slide opening (m, positive = out) or hinge angle (rad) of a fixture's articulation.
+    pub fn articulation_position(&self, fixture: &str) -> Option<f32> {
+        let f = self.fixtures.iter().find(|f| f.name == fixture)?;
+        let a = f.articulation.as_ref()?;
+        let housing = self.phys.bodies[f.housing].position();
+        let part = self.phys.bodies[a.body].position();
+        let rel = housing.inv_mul(part);
+        if a.revolute {
+            let q = rel.rotation;
+            Some(2.0 * q.z.atan2(q.w))
+        } else {
+            let spec = self
+                .scene
+                .spec
+                .fixtures
+                .iter()
+                .find(|s| s.name == fixture)?;
+            let FixtureKind::Drawer { drawer_offset, .. } = &spec.kind else {
+                return None;
+            };
+            Some((rel.translation - Vector::from(*drawer_offset)).dot(a.axis))
+        }
+    }
+
+    fn on_region(&self, a: Vector, r: &RegionSpec) -> bool {
+        let top = self.scene.spec.table.top_height;
+        let c = Vector::new(
+            0.5 * (r.rect[0] + r.rect[2]),
+            0.5 * (r.rect[1] + r.rect[3]),
+            top + REGION_SITE_Z,
+        );
+        let h = Vector::new(
+            0.5 * (r.rect[2] - r.rect[0]),
+            0.5 * (r.rect[3] - r.rect[1]),
+            REGION_SITE_HALF_Z,
+        );
+        let d = a - c;
+        // LIBERO `under`: h_z - 0.005 < d_z < h_z + 0.10 and |d_x| < h_x, |d_y| < h_y. The z
+        // window is relative to the site centre, which sits 2 cm above the table.
+        d.x.abs() < h.x && d.y.abs() < h.y && d.z > -(REGION_SITE_Z + 0.005) && d.z < h.z + 0.10
+    }
+
+    /// Evaluates one predicate; unknown names evaluate to false (scenes are validated first).
+    pub fn predicate_holds(&self, p: &PredicateSpec) -> bool {
+        let arg = |i: usize| p.args.get(i).map(String::as_str).unwrap_or("");
+        match p.predicate.as_str() {
+            "on" => {
+                let Some(ia) = self.object_index(arg(0)) else {
+                    return false;
+                };
+                let a_body = self.objects[ia].body;
+                let a = self.phys.bodies[a_body].translation();
+                if let Some(ib) = self.object_index(arg(1)) {
+                    let b_body = self.objects[ib].body;
+                    let b = self.phys.bodies[b_body].translation();
+                    b.z <= a.z
+                        && (a.x - b.x).hypot(a.y - b.y) < ON_XY_TOLERANCE
+                        && self.bodies_in_contact(a_body, b_body)
+                } else if let Some(r) = self.scene.spec.regions.iter().find(|r| r.name == arg(1)) {
+                    self.on_region(a, r)
+                        && self
+                            .table_body()
+                            .is_some_and(|t| self.bodies_in_contact(a_body, t))
+                } else if let Some(f) = self.fixtures.iter().find(|f| f.name == arg(1)) {
+                    let h = self.phys.bodies[f.housing].translation();
+                    h.z <= a.z && self.bodies_in_contact(a_body, f.housing)
+                } else {
+                    false
+                }
+            }
+            "in" => {
+                let Some(a) = self.object_position(arg(0)) else {
+                    return false;
+                };
+                if let Some(r) = self.scene.spec.regions.iter().find(|r| r.name == arg(1)) {
+                    // LIBERO `in_box`: p_S - h - (0,0,0.01) < p_A < p_S + h.
+                    let top = self.scene.spec.table.top_height;
+                    let c = Vector::new(
+                        0.5 * (r.rect[0] + r.rect[2]),
+                        0.5 * (r.rect[1] + r.rect[3]),
+                        top + REGION_SITE_Z,
+                    );
+                    let h = Vector::new(
+                        0.5 * (r.rect[2] - r.rect[0]),
+                        0.5 * (r.rect[3] - r.rect[1]),
+                        REGION_SITE_HALF_Z,
+                    );
+                    let lo = c - h - Vector::new(0.0, 0.0, 0.01);
+                    let hi = c + h;
+                    a.x > lo.x && a.y > lo.y && a.z > lo.z && a.x < hi.x && a.y < hi.y && a.z < hi.z
+                } else if let Some(ib) = self.object_index(arg(1)) {
+                    // In another object: its body's footprint and height, plus contact.
+                    let b = self.phys.bodies[self.objects[ib].body].translation();
+                    let r =
+                        crate::scene::validate_inscribed_radius(&self.scene.spec.objects[ib].shape);
+                    let ia = self.object_index(arg(0)).expect("checked");
+                    (a.x - b.x).hypot(a.y - b.y) < r
+                        && a.z >= b.z - 0.01
+                        && self.bodies_in_contact(self.objects[ia].body, self.objects[ib].body)
+                } else {
+                    false
+                }
+            }
+            "open" | "close" | "turn_on" | "turn_off" => {
+                let Some(spec) = self.scene.spec.fixtures.iter().find(|f| f.name == arg(0)) else {
+                    return false;
+                };
+                let Some(x) = self.articulation_position(arg(0)) else {
+                    return false;
+                };
+                match (&spec.kind, p.predicate.as_str()) {
+                    (FixtureKind::Drawer { open_threshold, .. }, "open") => x > *open_threshold,
+                    (
+                        FixtureKind::Drawer {
+                            close_threshold, ..
+                        },
+                        "close",
+                    ) => x < *close_threshold,
+                    (FixtureKind::Knob { on_threshold, .. }, "turn_on") => x >= *on_threshold,
+                    (FixtureKind::Knob { off_threshold, .. }, "turn_off") => x < *off_threshold,
+                    _ => false,
+                }
+            }
+            _ => false,
+        }
+    }
+
+    /// The conjunction of the scene's goal predicates.
+    pub fn success(&self) -> bool {
+        self.scene.spec.goal.iter().all(|p| self.predicate_holds(p))
+    }
+}

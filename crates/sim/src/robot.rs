@@ -1,0 +1,267 @@
+//! The simulated arm: which joints are the arm and the fingers, where the grasp site is, and
+//! the rigid-body quantities the operational-space controller needs (site Jacobian, joint-space
+//! mass matrix, gravity torques), all read from the Rapier multibody.
+
+use crate::error::SimError;
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use phaselora_urdf::{JointKind, LoadedRobot};
+use rapier3d::prelude::*;
+use std::path::Path;
+
+/// Name of the URDF frame the controller drives (between the finger pads).
+pub const GRASP_SITE: &str = "grasp_site";
+/// Name of the URDF frame the wrist camera rides on.
+pub const CAMERA_MOUNT: &str = "camera_mount";
+
+/// The arm inside a world.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    /// What the URDF loader built.
+    pub loaded: LoadedRobot,
+    /// Multibody that holds the arm.
+    pub(crate) multibody: MultibodyIndex,
+    /// Indices into `loaded.joints` of the arm joints (revolute, not mimic), in URDF order.
+    pub(crate) arm: Vec<usize>,
+    /// Indices into `loaded.joints` of the finger joints (prismatic): leader first.
+    pub(crate) fingers: Vec<usize>,
+    /// Generalized-coordinate index of every arm joint.
+    pub(crate) arm_dofs: Vec<usize>,
+    /// Torque limit per arm joint (N m).
+    pub(crate) effort: Vec<f32>,
+    /// Body of the link that carries the grasp site and its offset.
+    pub(crate) site_body: RigidBodyHandle,
+    pub(crate) site_local: Pose,
+    /// Multibody link id of `site_body`.
+    pub(crate) site_link: usize,
+}
+
+/// Quantities of one instant, in world coordinates, restricted to the arm's joints.
+pub struct ArmDynamics {
+    /// Grasp-site position (m).
+    pub site_pos: Vector3<f64>,
+    /// Grasp-site orientation (rotation matrix, columns = site axes in world).
+    pub site_rot: Matrix3<f64>,
+    /// Site linear velocity (m/s).
+    pub site_linvel: Vector3<f64>,
+    /// Site angular velocity (rad/s).
+    pub site_angvel: Vector3<f64>,
+    /// 6 x n Jacobian (rows: linear, angular) of the site w.r.t. the arm joints.
+    pub jacobian: DMatrix<f64>,
+    /// n x n joint-space mass matrix of the arm joints (armature included).
+    pub mass: DMatrix<f64>,
+    /// Torques that cancel gravity on every link (N m).
+    pub gravity: DVector<f64>,
+}
+
+fn v3(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
+}
+
+impl Robot {
+    /// Wraps a loaded robot; checks that it has revolute arm joints, prismatic fingers and a
+    /// grasp site.
+    pub(crate) fn new(
+        loaded: LoadedRobot,
+        joints: &MultibodyJointSet,
+        urdf: &Path,
+    ) -> Result<Self, SimError> {
+        let err = |reason: String| SimError::Robot {
+            path: urdf.to_owned(),
+            reason,
+        };
+        let mut arm = Vec::new();
+        let mut fingers = Vec::new();
+        for (i, j) in loaded.joints.iter().enumerate() {
+            match j.kind {
+                JointKind::Revolute | JointKind::Continuous if j.mimic_of.is_none() => arm.push(i),
+                JointKind::Prismatic => fingers.push(i),
+                _ => {}
+            }
+        }
+        fingers.sort_by_key(|&i| loaded.joints[i].mimic_of.is_some());
+        if arm.len() != 6 {
+            return Err(err(format!(
+                "expected 6 revolute arm joints, found {}",
+                arm.len()
+            )));
+        }
+        if fingers.is_empty() {
+            return Err(err("no prismatic finger joint".into()));
+        }
+        let site = loaded
+            .frame(GRASP_SITE)
+            .ok_or_else(|| {
+                err(format!(
+                    "no `{GRASP_SITE}` link (the point the controller drives)"
+                ))
+            })?
+            .clone();
+        let first_body = loaded
+            .links
+            .first()
+            .map(|l| l.body)
+            .ok_or_else(|| err("no links".into()))?;
+        let multibody = joints
+            .rigid_body_link(first_body)
+            .map(|l| l.multibody)
+            .ok_or_else(|| err("robot is not a multibody".into()))?;
+        let site_link = joints
+            .rigid_body_link(site.body)
+            .map(|l| l.id)
+            .ok_or_else(|| err("grasp site body is not a multibody link".into()))?;
+        Ok(Self {
+            arm_dofs: arm.iter().map(|&i| loaded.joints[i].dof_index).collect(),
+            effort: arm
+                .iter()
+                .map(|&i| loaded.joints[i].effort as f32)
+                .collect(),
+            site_body: site.body,
+            site_local: site.local,
+            site_link,
+            arm,
+            fingers,
+            multibody,
+            loaded,
+        })
+    }
+
+    /// Number of arm joints.
+    pub fn arm_dof(&self) -> usize {
+        self.arm.len()
+    }
+
+    /// The multibody holding the arm.
+    pub(crate) fn multibody<'a>(&self, joints: &'a MultibodyJointSet) -> &'a Multibody {
+        joints
+            .get_multibody(self.multibody)
+            .expect("robot multibody exists for the world's lifetime")
+    }
+
+    /// Grasp-site pose in the world.
+    pub fn site_pose(&self, bodies: &RigidBodySet) -> Pose {
+        *bodies[self.site_body].position() * self.site_local
+    }
+
+    /// Arm joint positions (rad) and velocities (rad/s).
+    pub(crate) fn arm_state(&self, joints: &MultibodyJointSet) -> (Vec<f32>, Vec<f32>) {
+        let q = self.loaded.joint_positions(joints);
+        let mb = self.multibody(joints);
+        let v = mb.generalized_velocity();
+        let qa = self.arm.iter().map(|&i| q[i]).collect();
+        let va = self.arm_dofs.iter().map(|&d| v[d]).collect();
+        (qa, va)
+    }
+
+    /// Finger positions (m, opening per finger, positive = open).
+    pub(crate) fn finger_positions(&self, joints: &MultibodyJointSet) -> Vec<f32> {
+        let q = self.loaded.joint_positions(joints);
+        self.fingers.iter().map(|&i| q[i]).collect()
+    }
+
+    /// Site kinematics, the arm Jacobian, mass matrix and gravity torques.
+    pub(crate) fn dynamics(
+        &self,
+        bodies: &RigidBodySet,
+        joints: &MultibodyJointSet,
+        gravity: Vector,
+    ) -> ArmDynamics {
+        let mb = self.multibody(joints);
+        let ndofs = mb.ndofs();
+        let n = self.arm.len();
+        let g = v3(gravity);
+        // Full joint-space mass matrix M = sum_i J_i^T diag(m_i, I_i) J_i (Jacobians at each
+        // link's centre of mass, world frame), plus the per-dof armature.
+        let mut mass_full = DMatrix::<f64>::zeros(ndofs, ndofs);
+        let mut gravity_full = DVector::<f64>::zeros(ndofs);
+        for link in mb.links() {
+            let rb = &bodies[link.rigid_body_handle()];
+            let j = mb.body_jacobian(link.link_id());
+            let jv = DMatrix::<f64>::from_fn(3, ndofs, |r, c| j[(r, c)] as f64);
+            let jw = DMatrix::<f64>::from_fn(3, ndofs, |r, c| j[(r + 3, c)] as f64);
+            if !rb.is_dynamic() {
+                continue; // the fixed root: zero Jacobian, infinite inertia
+            }
+            let m = rb.mass() as f64;
+            let local = rb.mass_properties().local_mprops;
+            let frame = rb.position().rotation * local.principal_inertia_local_frame;
+            let pi = local.principal_inertia();
+            let axes = [frame * Vector::X, frame * Vector::Y, frame * Vector::Z];
+            let mut iw = Matrix3::<f64>::zeros();
+            for (a, &i) in axes.iter().zip([pi.x, pi.y, pi.z].iter()) {
+                let a = v3(*a);
+                iw += a * a.transpose() * i as f64;
+            }
+            mass_full += jv.transpose() * &jv * m + jw.transpose() * (iw * &jw);
+            gravity_full -= jv.transpose() * (g * m);
+        }
+        let armature = mb.armature();
+        for d in 0..ndofs {
+            mass_full[(d, d)] += armature[d] as f64;
+        }
+        let dofs = &self.arm_dofs;
+        let mass = DMatrix::from_fn(n, n, |r, c| mass_full[(dofs[r], dofs[c])]);
+        let gravity = DVector::from_fn(n, |r, _| gravity_full[dofs[r]]);
+
+        let rb = &bodies[self.site_body];
+        let site = *rb.position() * self.site_local;
+        let site_pos = v3(site.translation);
+        let com = v3(rb.center_of_mass());
+        let r = site_pos - com;
+        let j = mb.body_jacobian(self.site_link);
+        let mut jacobian = DMatrix::<f64>::zeros(6, n);
+        let sk = skew(&r);
+        for (c, &d) in dofs.iter().enumerate() {
+            let lin = Vector3::new(j[(0, d)] as f64, j[(1, d)] as f64, j[(2, d)] as f64);
+            let ang = Vector3::new(j[(3, d)] as f64, j[(4, d)] as f64, j[(5, d)] as f64);
+            // v_site = v_com + w x r = v_com - [r]x w
+            let v = lin - sk * ang;
+            for k in 0..3 {
+                jacobian[(k, c)] = v[k];
+                jacobian[(k + 3, c)] = ang[k];
+            }
+        }
+        let angvel = v3(rb.angvel());
+        let linvel = v3(rb.linvel()) + angvel.cross(&r);
+        let m = site.rotation;
+        let cols = [m * Vector::X, m * Vector::Y, m * Vector::Z];
+        let site_rot = Matrix3::from_columns(&[v3(cols[0]), v3(cols[1]), v3(cols[2])]);
+        ArmDynamics {
+            site_pos,
+            site_rot,
+            site_linvel: linvel,
+            site_angvel: angvel,
+            jacobian,
+            mass,
+            gravity,
+        }
+    }
+
+    /// Applies generalized torques to the arm joints as equal and opposite torques on each
+    /// joint's child and parent link (exact for revolute joints: the induced generalized force
+    /// on the joint's own dof is `tau`, on every other dof zero).
+    pub(crate) fn apply_arm_torques(
+        &self,
+        bodies: &mut RigidBodySet,
+        joints: &MultibodyJointSet,
+        tau: &[f64],
+    ) {
+        let mb = self.multibody(joints);
+        for (k, &ji) in self.arm.iter().enumerate() {
+            let joint = &self.loaded.joints[ji];
+            let link = mb.link(joint.multibody_link_id).expect("joint link exists");
+            let jac = mb.body_jacobian(link.link_id());
+            let d = joint.dof_index;
+            let axis = Vector::new(jac[(3, d)], jac[(4, d)], jac[(5, d)]);
+            let torque = axis * tau[k] as f32;
+            let child = link.rigid_body_handle();
+            bodies[child].add_torque(torque, true);
+            if let Some(parent) = link.parent_id().and_then(|p| mb.link(p)) {
+                bodies[parent.rigid_body_handle()].add_torque(-torque, true);
+            }
+        }
+    }
+}

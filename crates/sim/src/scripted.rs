@@ -1,0 +1,150 @@
+//! A scripted pick-and-place expert: reads the goal `On(A, B)` of a scene and drives the
+//! grasp site through approach, descend, close, lift, carry, lower, release, retreat with
+//! proportional OSC_POSE delta actions. Used by the `rollout` binary and as a demonstration
+//! source for datasets; it is not a learned policy.
+
+use crate::obs::Observation;
+use crate::scene::{SceneFile, ShapeSpec};
+
+/// Phases of the script, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Move above the object with the gripper open.
+    Approach,
+    /// Go down to the grasp height.
+    Descend,
+    /// Close the gripper and wait.
+    Close,
+    /// Lift the object.
+    Lift,
+    /// Carry above the destination.
+    Carry,
+    /// Lower onto the destination.
+    Lower,
+    /// Open the gripper.
+    Release,
+    /// Move up and away.
+    Retreat,
+}
+
+/// The expert's state.
+#[derive(Debug, Clone)]
+pub struct PickPlace {
+    object: String,
+    target: String,
+    grasp_offset: [f32; 3],
+    grasp_height: f32,
+    place_height: f32,
+    phase: Phase,
+    timer: u32,
+    /// Site position when the gripper closed: the lift goes straight up from here.
+    lift_from: Option<[f32; 3]>,
+}
+
+const CLEARANCE: f32 = 0.08;
+/// Lowest grasp-site height above an object's bottom: the finger tips reach 3 cm past the
+/// site, so lower grasps would drive the fingers into the table.
+const MIN_GRASP_HEIGHT: f32 = 0.036;
+const GAIN: f32 = 1.0 / 0.05; // metres -> action units (0.05 m per unit)
+const TOLERANCE: f32 = 0.006;
+
+impl PickPlace {
+    /// A script for the scene's first `on` goal, or `None` when there is none.
+    pub fn for_scene(scene: &SceneFile) -> Option<Self> {
+        let goal = scene.goal.iter().find(|g| g.predicate == "on")?;
+        let object = scene.objects.iter().find(|o| o.name == goal.args[0])?;
+        let (grasp_offset, grasp_height) = match object.shape {
+            // Grasp a bowl by its wall: fingers close along world y, so straddle the wall at -y.
+            ShapeSpec::Bowl {
+                radius,
+                height,
+                wall,
+                ..
+            } => ([0.0, -(radius - 0.5 * wall), 0.0], 0.7 * height),
+            ShapeSpec::Box { size } => ([0.0; 3], size[2] - 0.008),
+            ShapeSpec::Cylinder { height, .. } => ([0.0; 3], height - 0.008),
+            ShapeSpec::Sphere { radius } => ([0.0; 3], radius),
+        };
+        let place_height = scene
+            .objects
+            .iter()
+            .find(|o| o.name == goal.args[1])
+            .map(|o| match o.shape {
+                ShapeSpec::Box { size } => size[2],
+                ShapeSpec::Cylinder { height, .. } | ShapeSpec::Bowl { height, .. } => height,
+                ShapeSpec::Sphere { radius } => 2.0 * radius,
+            })
+            .unwrap_or(0.0);
+        Some(Self {
+            object: object.name.clone(),
+            target: goal.args[1].clone(),
+            grasp_offset,
+            grasp_height,
+            place_height,
+            phase: Phase::Approach,
+            timer: 0,
+            lift_from: None,
+        })
+        .map(|mut p: Self| {
+            p.grasp_height = p.grasp_height.max(MIN_GRASP_HEIGHT);
+            p
+        })
+    }
+
+    /// Current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Next action for an observation.
+    pub fn act(&mut self, obs: &Observation) -> [f32; 7] {
+        let site = obs.grasp_site_position;
+        let Some(obj) = obs.object(&self.object).map(|o| o.position) else {
+            return [0.0; 7];
+        };
+        let dest = obs.object(&self.target).map(|o| o.position).unwrap_or(obj);
+        let grasp = [
+            obj[0] + self.grasp_offset[0],
+            obj[1] + self.grasp_offset[1],
+            obj[2] + self.grasp_height,
+        ];
+        let place = [
+            dest[0] + self.grasp_offset[0],
+            dest[1] + self.grasp_offset[1],
+            dest[2] + self.place_height + self.grasp_height + 0.01,
+        ];
+        let above = |p: [f32; 3], dz: f32| [p[0], p[1], p[2] + dz];
+        let (goal, gripper) = match self.phase {
+            Phase::Approach => (above(grasp, CLEARANCE), -1.0),
+            Phase::Descend => (grasp, -1.0),
+            Phase::Close => (site, 1.0),
+            Phase::Lift => (above(*self.lift_from.get_or_insert(site), CLEARANCE), 1.0),
+            Phase::Carry => (above(place, CLEARANCE), 1.0),
+            Phase::Lower => (place, 1.0),
+            Phase::Release => (site, -1.0),
+            Phase::Retreat => (above(place, CLEARANCE), -1.0),
+        };
+        let err = [goal[0] - site[0], goal[1] - site[1], goal[2] - site[2]];
+        let dist = (err[0] * err[0] + err[1] * err[1] + err[2] * err[2]).sqrt();
+        self.timer += 1;
+        let reached = dist < TOLERANCE;
+        let next = match self.phase {
+            Phase::Approach if reached => Some(Phase::Descend),
+            Phase::Descend if reached => Some(Phase::Close),
+            Phase::Close if self.timer >= 12 => Some(Phase::Lift),
+            Phase::Lift if reached || (self.timer > 40 && dist < 3.0 * TOLERANCE) => {
+                Some(Phase::Carry)
+            }
+            Phase::Carry if reached => Some(Phase::Lower),
+            Phase::Lower if reached || self.timer > 40 => Some(Phase::Release),
+            Phase::Release if self.timer >= 10 => Some(Phase::Retreat),
+            _ => None,
+        };
+        if let Some(p) = next {
+            self.phase = p;
+            self.timer = 0;
+        }
+        let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
+        [c(err[0]), c(err[1]), c(err[2]), 0.0, 0.0, 0.0, gripper]
+    }
+}

@@ -1,0 +1,201 @@
+//! Scene -> Rapier bodies: table, fixtures (static and articulated), objects and the robot.
+
+use super::shapes::{Part, parts};
+use super::{Articulation, FixtureBody, ObjectBody};
+use crate::scene::{FixtureKind, FixtureSpec, ObjectSpec, TableSpec};
+use crate::visual::pack_color;
+use rapier3d::prelude::*;
+
+/// Collision group of the robot's colliders.
+pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
+/// Collision group of everything else.
+pub(crate) const WORLD_GROUP: Group = Group::GROUP_2;
+
+pub(crate) fn world_groups() -> InteractionGroups {
+    InteractionGroups::new(WORLD_GROUP, Group::ALL, InteractionTestMode::And)
+}
+
+/// The table as a fixed box whose top face is at `top_height`; returns its collider.
+pub(crate) fn table(world: &mut PhysicsWorld, t: &TableSpec) -> ColliderHandle {
+    let body = world
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(
+            0.0,
+            0.0,
+            t.top_height - 0.5 * t.size[2],
+        )));
+    let c = ColliderBuilder::cuboid(0.5 * t.size[0], 0.5 * t.size[1], 0.5 * t.size[2])
+        .friction(t.friction)
+        .collision_groups(world_groups())
+        .user_data(pack_color(t.color));
+    world
+        .colliders
+        .insert_with_parent(c, body, &mut world.bodies)
+}
+
+fn attach_parts(
+    world: &mut PhysicsWorld,
+    body: RigidBodyHandle,
+    parts: Vec<Part>,
+    mass: f32,
+    friction: f32,
+    color: [f32; 3],
+) -> Vec<ColliderHandle> {
+    let total: f32 = parts
+        .iter()
+        .map(|p| p.volume)
+        .sum::<f32>()
+        .max(f32::MIN_POSITIVE);
+    parts
+        .into_iter()
+        .map(|p| {
+            let c = p
+                .builder
+                .mass(mass * p.volume / total)
+                .friction(friction)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .collision_groups(world_groups())
+                .user_data(pack_color(color));
+            world
+                .colliders
+                .insert_with_parent(c, body, &mut world.bodies)
+        })
+        .collect()
+}
+
+/// A free object, body origin at its bottom centre.
+pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) -> ObjectBody {
+    let body = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .pose(pose)
+            .linear_damping(0.0)
+            .angular_damping(0.05)
+            .ccd_enabled(false),
+    );
+    let colliders = attach_parts(
+        world,
+        body,
+        parts(&spec.shape),
+        spec.mass,
+        spec.friction,
+        spec.color,
+    );
+    ObjectBody {
+        name: spec.name.clone(),
+        body,
+        colliders,
+    }
+}
+
+/// A fixture: its housing boxes on a fixed body, plus the moving part of an articulation on a
+/// one-joint multibody rooted at the housing.
+pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f32) -> FixtureBody {
+    let frame = Pose::from_parts(
+        Vector::new(
+            spec.position[0],
+            spec.position[1],
+            table_top + spec.position[2],
+        ),
+        Rotation::from_axis_angle(Vector::Z, spec.yaw),
+    );
+    let housing = world.bodies.insert(RigidBodyBuilder::fixed().pose(frame));
+    let mut colliders = Vec::new();
+    for b in &spec.boxes {
+        let c = ColliderBuilder::cuboid(0.5 * b.size[0], 0.5 * b.size[1], 0.5 * b.size[2])
+            .translation(Vector::from(b.center))
+            .friction(0.8)
+            .collision_groups(world_groups())
+            .user_data(pack_color(spec.color));
+        colliders.push(
+            world
+                .colliders
+                .insert_with_parent(c, housing, &mut world.bodies),
+        );
+    }
+    let articulation = match &spec.kind {
+        FixtureKind::Static => None,
+        FixtureKind::Drawer {
+            drawer_size: s,
+            drawer_offset,
+            travel,
+            mass,
+            damping,
+            ..
+        } => {
+            let body = world.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(frame * Pose::from_translation(Vector::from(*drawer_offset))),
+            );
+            // An open-top tray: bottom, front (handle side, local -x), back and two sides.
+            let w = 0.01f32;
+            let boxes = [
+                ([0.0, 0.0, -0.5 * s[2] + 0.5 * w], [s[0], s[1], w]),
+                ([-0.5 * s[0] + 0.5 * w, 0.0, 0.0], [w, s[1], s[2]]),
+                ([0.5 * s[0] - 0.5 * w, 0.0, 0.0], [w, s[1], s[2]]),
+                ([0.0, -0.5 * s[1] + 0.5 * w, 0.0], [s[0], w, s[2]]),
+                ([0.0, 0.5 * s[1] - 0.5 * w, 0.0], [s[0], w, s[2]]),
+            ];
+            let parts = boxes
+                .iter()
+                .map(|(c, z)| Part {
+                    builder: ColliderBuilder::cuboid(0.5 * z[0], 0.5 * z[1], 0.5 * z[2])
+                        .translation(Vector::from(*c)),
+                    volume: z[0] * z[1] * z[2],
+                })
+                .collect();
+            let shade = spec.color.map(|c| c * 0.8);
+            colliders.extend(attach_parts(world, body, parts, *mass, 0.8, shade));
+            // The drawer slides out of the front face, along the fixture's local -x.
+            let joint = PrismaticJointBuilder::new(-Vector::X)
+                .local_anchor1(Vector::from(*drawer_offset))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, *travel])
+                .motor_model(MotorModel::ForceBased)
+                .motor_velocity(0.0, *damping);
+            world.multibody_joints.insert(housing, body, joint, true);
+            Some(Articulation {
+                body,
+                axis: -Vector::X,
+                revolute: false,
+            })
+        }
+        FixtureKind::Knob {
+            radius,
+            height,
+            offset,
+            range,
+            ..
+        } => {
+            let body = world.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(frame * Pose::from_translation(Vector::from(*offset))),
+            );
+            let part = Part {
+                builder: ColliderBuilder::cylinder(0.5 * height, *radius)
+                    .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                    .translation(Vector::new(0.0, 0.0, 0.5 * height)),
+                volume: 1.0,
+            };
+            let shade = spec.color.map(|c| c * 0.5);
+            colliders.extend(attach_parts(world, body, vec![part], 0.05, 0.9, shade));
+            let joint = RevoluteJointBuilder::new(Vector::Z)
+                .local_anchor1(Vector::from(*offset))
+                .local_anchor2(Vector::ZERO)
+                .limits(*range)
+                .motor_model(MotorModel::ForceBased)
+                .motor_velocity(0.0, 0.01);
+            world.multibody_joints.insert(housing, body, joint, true);
+            Some(Articulation {
+                body,
+                axis: Vector::Z,
+                revolute: true,
+            })
+        }
+    };
+    FixtureBody {
+        name: spec.name.clone(),
+        housing,
+        colliders,
+        articulation,
+    }
+}

@@ -1,0 +1,434 @@
+//! The physical world of one scene: Rapier bodies for the table, fixtures, objects and the
+//! Piper, stepped at 500 Hz under the OSC_POSE controller at 20 Hz.
+
+mod build;
+mod placement;
+mod shapes;
+
+pub(crate) use build::{ROBOT_GROUP, WORLD_GROUP};
+
+use crate::controller::{GripperController, OscConfig, OscPose};
+use crate::error::SimError;
+use crate::robot::{CAMERA_MOUNT, Robot};
+use crate::scene::Scene;
+use crate::visual::{VisualShape, collider_color};
+use phaselora_urdf::{BuildOptions, RobotDescription};
+use rand::Rng;
+use rapier3d::prelude::*;
+use std::sync::Arc;
+
+/// Physics step (s): MuJoCo's / robosuite's 2 ms.
+pub const PHYSICS_DT: f32 = 0.002;
+/// Physics substeps per control step (20 Hz control).
+pub const SUBSTEPS: usize = 25;
+/// Physics steps run at reset so objects settle before the first observation.
+pub const SETTLE_SUBSTEPS: usize = 50;
+
+/// A free object in the world.
+#[derive(Debug, Clone)]
+pub struct ObjectBody {
+    /// Scene name.
+    pub name: String,
+    /// Its body.
+    pub body: RigidBodyHandle,
+    /// Its colliders.
+    pub colliders: Vec<ColliderHandle>,
+}
+
+/// The moving part of an articulated fixture.
+#[derive(Debug, Clone)]
+pub struct Articulation {
+    /// Moving body.
+    pub body: RigidBodyHandle,
+    /// Slide or hinge axis in the fixture frame.
+    pub axis: Vector,
+    /// Hinge (true) or slide (false).
+    pub revolute: bool,
+}
+
+/// A fixture in the world.
+#[derive(Debug, Clone)]
+pub struct FixtureBody {
+    /// Scene name.
+    pub name: String,
+    /// Fixed housing body (the fixture frame).
+    pub housing: RigidBodyHandle,
+    /// All colliders, housing and moving part.
+    pub colliders: Vec<ColliderHandle>,
+    /// The articulation, if any.
+    pub articulation: Option<Articulation>,
+}
+
+/// What happened during one control step.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepReport {
+    /// Some joint torque hit its limit during the step.
+    pub torque_clipped: bool,
+}
+
+/// One scene's physical state plus its controllers.
+pub struct World {
+    pub(crate) phys: PhysicsWorld,
+    pub(crate) scene: Arc<Scene>,
+    pub(crate) robot: Robot,
+    pub(crate) objects: Vec<ObjectBody>,
+    pub(crate) fixtures: Vec<FixtureBody>,
+    pub(crate) table: ColliderHandle,
+    pub(crate) osc: OscPose,
+    pub(crate) gripper: GripperController,
+    pub(crate) finger_target: f32,
+    pub(crate) time: f64,
+}
+
+impl World {
+    /// Builds the world of `scene` with the objects placed from `rng`, lets objects settle and
+    /// the controller take hold of the initial pose.
+    pub fn new<R: Rng>(
+        scene: Arc<Scene>,
+        description: &RobotDescription,
+        rng: &mut R,
+    ) -> Result<Self, SimError> {
+        let spec = &scene.spec;
+        let mut phys = PhysicsWorld::default();
+        phys.gravity = Vector::new(0.0, 0.0, -9.81);
+        phys.integration_parameters.dt = PHYSICS_DT;
+        let table = build::table(&mut phys, &spec.table);
+        let fixtures = spec
+            .fixtures
+            .iter()
+            .map(|f| build::fixture(&mut phys, f, spec.table.top_height))
+            .collect();
+        let poses = placement::sample(spec, rng)?;
+        let objects = spec
+            .objects
+            .iter()
+            .zip(poses)
+            .map(|(o, p)| build::object(&mut phys, o, p))
+            .collect();
+
+        let r = &spec.robot;
+        let base = Pose::from_parts(
+            Vector::from(r.base_position),
+            Rotation::from_axis_angle(Vector::Z, r.base_yaw),
+        );
+        let actuated = description.actuated_joints();
+        let arm_names: Vec<&str> = actuated
+            .iter()
+            .copied()
+            .filter(|n| {
+                description
+                    .joint(n)
+                    .map(|j| j.kind != phaselora_urdf::JointKind::Prismatic)
+                    .unwrap_or(false)
+            })
+            .collect();
+        if arm_names.len() != r.initial_joints.len() {
+            return Err(SimError::Robot {
+                path: scene.urdf_path.clone(),
+                reason: format!(
+                    "scene {} gives {} initial joint values, the robot has {} arm joints ({})",
+                    scene.path.display(),
+                    r.initial_joints.len(),
+                    arm_names.len(),
+                    arm_names.join(", ")
+                ),
+            });
+        }
+        let gripper = GripperController::new(0.035, 0.0, r.initial_gripper);
+        let finger_target = gripper.target();
+        let mut initial: Vec<(String, f32)> = arm_names
+            .iter()
+            .zip(&r.initial_joints)
+            .map(|(n, q)| (n.to_string(), *q))
+            .collect();
+        for n in actuated.iter().filter(|n| !arm_names.contains(n)) {
+            initial.push((n.to_string(), finger_target));
+        }
+        let options = BuildOptions {
+            collision_groups: InteractionGroups::new(
+                ROBOT_GROUP,
+                WORLD_GROUP,
+                InteractionTestMode::And,
+            ),
+            initial_positions: initial.into_iter().map(|(n, q)| (n, q as f64)).collect(),
+            joint_friction_scale: 0.0,
+            ..BuildOptions::default()
+        };
+        let loaded = description
+            .build_multibody(
+                &mut phys.bodies,
+                &mut phys.colliders,
+                &mut phys.multibody_joints,
+                base,
+                &options,
+            )
+            .map_err(|source| SimError::Urdf {
+                path: scene.urdf_path.clone(),
+                source,
+            })?;
+        for link in &loaded.links {
+            for &c in phys.bodies[link.body].colliders() {
+                if let Some(col) = phys.colliders.get_mut(c) {
+                    if col.user_data == 0 {
+                        let name = &link.name;
+                        col.user_data = crate::visual::pack_color(robot_color(name));
+                    }
+                }
+            }
+        }
+        let robot = Robot::new(loaded, &phys.multibody_joints, &scene.urdf_path)?;
+        let mut world = Self {
+            phys,
+            scene,
+            robot,
+            objects,
+            fixtures,
+            table,
+            osc: OscPose::new(OscConfig::default()),
+            gripper,
+            finger_target,
+            time: 0.0,
+        };
+        world.set_finger_target(finger_target);
+        let dyn_ = world.dynamics();
+        world.osc.hold(&dyn_);
+        for _ in 0..SETTLE_SUBSTEPS {
+            world.substep(None);
+        }
+        world.time = 0.0;
+        Ok(world)
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// Free objects.
+    pub fn objects(&self) -> &[ObjectBody] {
+        &self.objects
+    }
+    /// Fixtures.
+    pub fn fixtures(&self) -> &[FixtureBody] {
+        &self.fixtures
+    }
+    /// Rigid bodies (read-only).
+    pub fn bodies(&self) -> &RigidBodySet {
+        &self.phys.bodies
+    }
+    /// Colliders (read-only).
+    pub fn colliders(&self) -> &ColliderSet {
+        &self.phys.colliders
+    }
+    /// Multibody joints (read-only).
+    pub fn multibody_joints(&self) -> &MultibodyJointSet {
+        &self.phys.multibody_joints
+    }
+    /// Narrow phase (contacts), read-only.
+    pub fn narrow_phase(&self) -> &NarrowPhase {
+        &self.phys.narrow_phase
+    }
+    /// The table's collider.
+    pub fn table_collider(&self) -> ColliderHandle {
+        self.table
+    }
+    /// Simulated time since reset (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// The OSC controller.
+    pub fn osc(&self) -> &OscPose {
+        &self.osc
+    }
+    /// Internal gripper command in [-1, 1].
+    pub fn gripper_command(&self) -> f32 {
+        self.gripper.command()
+    }
+
+    pub(crate) fn dynamics(&self) -> crate::robot::ArmDynamics {
+        self.robot.dynamics(
+            &self.phys.bodies,
+            &self.phys.multibody_joints,
+            self.phys.gravity,
+        )
+    }
+
+    fn set_finger_target(&mut self, target: f32) {
+        self.finger_target = target;
+        for &fi in &self.robot.fingers {
+            let joint = &self.robot.loaded.joints[fi];
+            let link_body = self
+                .robot
+                .loaded
+                .links
+                .iter()
+                .find(|l| l.multibody_link_id == joint.multibody_link_id)
+                .map(|l| l.body);
+            let Some(body) = link_body else { continue };
+            let Some(link) = self.phys.multibody_joints.rigid_body_link(body).copied() else {
+                continue;
+            };
+            let Some(mb) = self.phys.multibody_joints.get_multibody_mut(link.multibody) else {
+                continue;
+            };
+            let Some(l) = mb.link_mut(link.id) else {
+                continue;
+            };
+            // Mimic fingers move the other way: their joint coordinate is -opening.
+            let sign = if joint.mimic_of.is_some() { -1.0 } else { 1.0 };
+            l.joint
+                .data
+                .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
+                .set_motor_position(JointAxis::LinX, sign * target, 2000.0, 60.0)
+                .set_motor_max_force(JointAxis::LinX, joint.effort as f32);
+        }
+    }
+
+    /// One physics substep; `gripper_action` advances the rate-limited gripper.
+    fn substep(&mut self, gripper_action: Option<f32>) -> bool {
+        if let Some(g) = gripper_action {
+            let t = self.gripper.substep(g);
+            if t != self.finger_target {
+                self.set_finger_target(t);
+            }
+        }
+        let dyn_ = self.dynamics();
+        let (tau, clipped) = self.osc.torques(&dyn_, &self.robot.effort);
+        for (_, b) in self.phys.bodies.iter_mut() {
+            b.reset_torques(false);
+        }
+        self.robot.apply_arm_torques(
+            &mut self.phys.bodies,
+            &self.phys.multibody_joints,
+            tau.as_slice(),
+        );
+        self.phys.step();
+        self.time += PHYSICS_DT as f64;
+        clipped
+    }
+
+    /// One 20 Hz control step with a 7-D action already validated and clipped to [-1, 1]:
+    /// sets the OSC goal on the first substep and runs 25 substeps.
+    pub fn control_step(&mut self, action: &[f32; 7]) -> StepReport {
+        let dyn_ = self.dynamics();
+        let delta = [
+            action[0], action[1], action[2], action[3], action[4], action[5],
+        ];
+        self.osc.set_goal(&delta, &dyn_);
+        let mut report = StepReport::default();
+        for _ in 0..SUBSTEPS {
+            report.torque_clipped |= self.substep(Some(action[6]));
+        }
+        report
+    }
+
+    /// Runs `n` substeps holding the current goal (for tests and settling).
+    pub fn hold(&mut self, n: usize) {
+        for _ in 0..n {
+            self.substep(None);
+        }
+    }
+
+    /// Every collider as a drawable shape, in a stable order.
+    pub fn visual_shapes(&self) -> Vec<VisualShape<'_>> {
+        self.phys
+            .colliders
+            .iter()
+            .map(|(h, c)| VisualShape {
+                shape: c.shape(),
+                pose: *c.position(),
+                color: collider_color(c),
+                id: h.into_raw_parts().0,
+            })
+            .collect()
+    }
+
+    /// World pose of a named robot frame (e.g. `camera_mount`, `grasp_site`).
+    pub fn robot_frame_pose(&self, name: &str) -> Option<Pose> {
+        let f = self.robot.loaded.frame(name)?;
+        Some(*self.phys.bodies[f.body].position() * f.local)
+    }
+
+    /// The wrist-camera mount's world pose, if the robot has one.
+    pub fn camera_mount_pose(&self) -> Option<Pose> {
+        self.robot_frame_pose(CAMERA_MOUNT)
+    }
+
+    /// A 64-bit hash of the complete dynamic state (every body's pose and velocity bits and the
+    /// controllers' state): equal hashes mean bitwise-equal simulations.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = Fnv::default();
+        for (_, b) in self.phys.bodies.iter() {
+            let p = b.position();
+            for v in [
+                p.translation.x,
+                p.translation.y,
+                p.translation.z,
+                p.rotation.x,
+                p.rotation.y,
+                p.rotation.z,
+                p.rotation.w,
+            ] {
+                h.write(v.to_bits() as u64);
+            }
+            for v in [
+                b.linvel().x,
+                b.linvel().y,
+                b.linvel().z,
+                b.angvel().x,
+                b.angvel().y,
+                b.angvel().z,
+            ] {
+                h.write(v.to_bits() as u64);
+            }
+        }
+        h.write(self.gripper.command().to_bits() as u64);
+        h.write(self.time.to_bits());
+        h.0
+    }
+}
+
+/// Colours for robot links: light grey arm, dark grey gripper, black finger pads.
+fn robot_color(link: &str) -> [f32; 3] {
+    if link.contains("finger") || link.contains("gripper_link") {
+        [0.08, 0.08, 0.08]
+    } else if link.contains("gripper") || link.contains("link6") {
+        [0.25, 0.25, 0.27]
+    } else {
+        [0.82, 0.82, 0.84]
+    }
+}
+
+#[derive(Debug)]
+struct Fnv(u64);
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+impl Fnv {
+    fn write(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+impl World {
+    /// Human-readable dump of the controller's inputs (for debugging tools).
+    pub fn debug_dynamics(&self) -> String {
+        let d = self.dynamics();
+        format!(
+            "site {:?}\nrot {}\nJ {}\nM {}\ng {}",
+            d.site_pos.as_slice(),
+            d.site_rot,
+            d.jacobian,
+            d.mass,
+            d.gravity
+        )
+    }
+}
