@@ -75,3 +75,19 @@ fn zero_action_holds_the_grasp_site_for_ten_seconds() {
         );
     }
 }
+
+#[test]
+fn controller_mass_matrix_matches_rapier() {
+    // The OSC builds M = sum J_i^T M_i J_i from link Jacobians; Rapier integrates with its own
+    // augmented mass matrix. They must agree (the augmented one adds only dt-scaled damping).
+    for seed in 0..3 {
+        let (mut env, _) = env("scenes/libero_spatial_0.toml", seed);
+        env.step(&[0.3, -0.2, 0.1, 0.1, 0.0, -0.1, 1.0]).unwrap();
+        let (mine, rapier) = env.world().unwrap().mass_matrix_check();
+        let rel = (&mine - &rapier).norm() / rapier.norm();
+        assert!(
+            rel < 0.01,
+            "relative difference {rel:.4}\nmine {mine}\nrapier {rapier}"
+        );
+    }
+}

@@ -10,7 +10,11 @@ fn main() {
         .map(|s| s.parse().unwrap())
         .unwrap_or(5);
     let mut env = TabletopEnv::from_file(&path).unwrap();
-    let (mut obs, _) = env.reset(Some(0), None).unwrap();
+    let seed: u64 = std::env::args()
+        .nth(3)
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(0);
+    let (mut obs, _) = env.reset(Some(seed), None).unwrap();
     let mut ex = PickPlace::for_scene(&env.scene().spec).unwrap();
     for t in 0..220 {
         let a = ex.act(&obs);

@@ -39,6 +39,36 @@ pub struct PickPlace {
     timer: u32,
     /// Site position when the gripper closed: the lift goes straight up from here.
     lift_from: Option<[f32; 3]>,
+    /// Symmetry period of the object's footprint about z (rad) for aligning the fingers with
+    /// its faces; `None` for round objects.
+    yaw_period: Option<f32>,
+    /// Integral of the position error in this phase (m * steps): a payload makes the soft OSC
+    /// sag, and the integral term removes that steady-state error.
+    integral: [f32; 3],
+}
+
+/// Integral gain per control step.
+const KI: f32 = 0.15;
+/// Anti-windup bound on the integral (m).
+const INTEGRAL_LIMIT: f32 = 0.03;
+
+/// Yaw of the closing axis (site +y) about world z, from a site quaternion `[x, y, z, w]`.
+fn closing_axis_yaw(q: [f32; 4]) -> f32 {
+    let [x, y, z, w] = q;
+    // Second column of the rotation matrix.
+    let yx = 2.0 * (x * y - z * w);
+    let yy = 1.0 - 2.0 * (x * x + z * z);
+    (-yx).atan2(yy)
+}
+
+fn object_yaw(q: [f32; 4]) -> f32 {
+    let [x, y, z, w] = q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+/// `a` wrapped into `(-period / 2, period / 2]`.
+fn wrap(a: f32, period: f32) -> f32 {
+    a - period * (a / period).round()
 }
 
 const CLEARANCE: f32 = 0.08;
@@ -84,6 +114,14 @@ impl PickPlace {
             phase: Phase::Approach,
             timer: 0,
             lift_from: None,
+            integral: [0.0; 3],
+            yaw_period: match object.shape {
+                ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 1e-3 => {
+                    Some(std::f32::consts::FRAC_PI_2)
+                }
+                ShapeSpec::Box { .. } => Some(std::f32::consts::PI),
+                _ => None,
+            },
         })
         .map(|mut p: Self| {
             p.grasp_height = p.grasp_height.max(MIN_GRASP_HEIGHT);
@@ -99,9 +137,10 @@ impl PickPlace {
     /// Next action for an observation.
     pub fn act(&mut self, obs: &Observation) -> [f32; 7] {
         let site = obs.grasp_site_position;
-        let Some(obj) = obs.object(&self.object).map(|o| o.position) else {
+        let Some(obj_pose) = obs.object(&self.object) else {
             return [0.0; 7];
         };
+        let obj = obj_pose.position;
         let dest = obs.object(&self.target).map(|o| o.position).unwrap_or(obj);
         let grasp = [
             obj[0] + self.grasp_offset[0],
@@ -124,12 +163,23 @@ impl PickPlace {
             Phase::Release => (site, -1.0),
             Phase::Retreat => (above(place, CLEARANCE), -1.0),
         };
+        // Turn the fingers square to the object's faces while approaching (0.5 rad per unit).
+        let drz = match (self.phase, self.yaw_period) {
+            (Phase::Approach | Phase::Descend, Some(period)) => {
+                let e = wrap(
+                    object_yaw(obj_pose.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
+                    period,
+                );
+                e
+            }
+            _ => 0.0,
+        };
         let err = [goal[0] - site[0], goal[1] - site[1], goal[2] - site[2]];
         let dist = (err[0] * err[0] + err[1] * err[1] + err[2] * err[2]).sqrt();
         self.timer += 1;
         let reached = dist < TOLERANCE;
         let next = match self.phase {
-            Phase::Approach if reached => Some(Phase::Descend),
+            Phase::Approach if reached && drz.abs() < 0.03 => Some(Phase::Descend),
             Phase::Descend if reached => Some(Phase::Close),
             Phase::Close if self.timer >= 12 => Some(Phase::Lift),
             Phase::Lift if reached || (self.timer > 40 && dist < 3.0 * TOLERANCE) => {
@@ -143,8 +193,25 @@ impl PickPlace {
         if let Some(p) = next {
             self.phase = p;
             self.timer = 0;
+            self.integral = [0.0; 3];
         }
+        for (i, e) in self.integral.iter_mut().zip(err) {
+            *i = (*i + KI * e).clamp(-INTEGRAL_LIMIT, INTEGRAL_LIMIT);
+        }
+        let err = [
+            err[0] + self.integral[0],
+            err[1] + self.integral[1],
+            err[2] + self.integral[2],
+        ];
         let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
-        [c(err[0]), c(err[1]), c(err[2]), 0.0, 0.0, 0.0, gripper]
+        [
+            c(err[0]),
+            c(err[1]),
+            c(err[2]),
+            0.0,
+            0.0,
+            (drz / 0.5).clamp(-1.0, 1.0),
+            gripper,
+        ]
     }
 }

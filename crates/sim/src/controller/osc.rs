@@ -26,6 +26,10 @@ pub struct OscConfig {
     pub pos_scale: f64,
     /// Radians per unit of action.
     pub rot_scale: f64,
+    /// robosuite's `uncouple_pos_ori`: separate position and orientation task inertias
+    /// (`[Lambda_pos F; Lambda_ori T]`, robosuite's default) instead of the full
+    /// `Lambda [F; T]`.
+    pub uncouple_pos_ori: bool,
 }
 
 impl Default for OscConfig {
@@ -35,6 +39,7 @@ impl Default for OscConfig {
             damping_ratio: 1.0,
             pos_scale: 0.05,
             rot_scale: 0.5,
+            uncouple_pos_ori: true,
         }
     }
 }
@@ -129,9 +134,22 @@ impl OscPose {
         let to3 = |m: DMatrix<f64>| Matrix3::from_fn(|r, c| m[(r, c)]);
         let lambda_pos = inv_psd3(&to3(&jp * &minv * jp.transpose()));
         let lambda_ori = inv_psd3(&to3(&jr * &minv * jr.transpose()));
-        let f = lambda_pos * force;
-        let t = lambda_ori * torque;
-        let wrench = DVector::from_column_slice(&[f.x, f.y, f.z, t.x, t.y, t.z]);
+        let wrench = if self.config.uncouple_pos_ori {
+            let f = lambda_pos * force;
+            let t = lambda_ori * torque;
+            DVector::from_column_slice(&[f.x, f.y, f.z, t.x, t.y, t.z])
+        } else {
+            let jmj = &dyn_.jacobian * &minv * dyn_.jacobian.transpose();
+            let lambda = jmj.clone().try_inverse().unwrap_or_else(|| {
+                (jmj + DMatrix::identity(6, 6) * 1e-6)
+                    .try_inverse()
+                    .unwrap_or_else(|| DMatrix::zeros(6, 6))
+            });
+            lambda
+                * DVector::from_column_slice(&[
+                    force.x, force.y, force.z, torque.x, torque.y, torque.z,
+                ])
+        };
         let mut tau = dyn_.jacobian.transpose() * wrench + &dyn_.gravity;
         if tau.iter().any(|v| !v.is_finite()) {
             // Never feed NaN to the physics: fall back to gravity compensation alone.

@@ -58,6 +58,11 @@ pub struct RobotSpec {
     /// Initial gripper command in [-1, 1] (-1 = open, as the action convention).
     #[serde(default = "default_gripper")]
     pub initial_gripper: f32,
+    /// robosuite's OSC `uncouple_pos_ori` (its default: true). Default here: false, the full
+    /// task inertia: on the 6-dof Piper the uncoupled inertias leave a slow, lightly damped
+    /// mode (measured: 2.7 mm overshoot 1 s after a 3 cm step, against 0.01 mm coupled).
+    #[serde(default)]
+    pub osc_uncouple_pos_ori: bool,
 }
 
 fn default_gripper() -> f32 {

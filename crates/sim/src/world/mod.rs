@@ -19,6 +19,9 @@ use std::sync::Arc;
 
 /// Physics step (s): MuJoCo's / robosuite's 2 ms.
 pub const PHYSICS_DT: f32 = 0.002;
+/// Rapier solver substeps per physics step (Rapier's default is 4; 2 keeps grasps stable at
+/// 2 ms steps and halves the multibody cost, see crates/sim/README.md).
+pub const SOLVER_ITERATIONS: usize = 2;
 /// Physics substeps per control step (20 Hz control).
 pub const SUBSTEPS: usize = 25;
 /// Physics steps run at reset so objects settle before the first observation.
@@ -92,6 +95,7 @@ impl World {
         let mut phys = PhysicsWorld::default();
         phys.gravity = Vector::new(0.0, 0.0, -9.81);
         phys.integration_parameters.dt = PHYSICS_DT;
+        phys.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
         let table = build::table(&mut phys, &spec.table);
         let fixtures = spec
             .fixtures
@@ -177,6 +181,10 @@ impl World {
             }
         }
         let robot = Robot::new(loaded, &phys.multibody_joints, &scene.urdf_path)?;
+        let osc = OscPose::new(OscConfig {
+            uncouple_pos_ori: spec.robot.osc_uncouple_pos_ori,
+            ..OscConfig::default()
+        });
         let mut world = Self {
             phys,
             scene,
@@ -184,7 +192,7 @@ impl World {
             objects,
             fixtures,
             table,
-            osc: OscPose::new(OscConfig::default()),
+            osc,
             gripper,
             finger_target,
             time: 0.0,
@@ -430,5 +438,25 @@ impl World {
             d.mass,
             d.gravity
         )
+    }
+}
+
+impl World {
+    /// The controller's joint-space mass matrix next to Rapier's own augmented mass matrix
+    /// (inverted from its LU factors), arm joints only, for consistency checks.
+    pub fn mass_matrix_check(&self) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        let d = self.dynamics();
+        let mb = self.robot.multibody(&self.phys.multibody_joints);
+        let n = mb.ndofs();
+        let mut inv = nalgebra::DMatrix::<f32>::identity(n, n);
+        mb.inv_augmented_mass().solve_mut(&mut inv);
+        let full = inv
+            .try_inverse()
+            .unwrap_or_else(|| nalgebra::DMatrix::zeros(n, n));
+        let dofs = &self.robot.arm_dofs;
+        let rapier = nalgebra::DMatrix::from_fn(dofs.len(), dofs.len(), |r, c| {
+            full[(dofs[r], dofs[c])] as f64
+        });
+        (d.mass, rapier)
     }
 }
