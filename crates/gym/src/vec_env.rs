@@ -65,6 +65,10 @@ pub struct VecStep<O> {
     pub final_obs: Vec<Option<O>>,
 }
 
+/// What [`VecEnv::reset`] returns: one observation and one info per sub-env.
+pub type VecResetResult<E> =
+    Result<(Vec<<E as Env>::Obs>, Vec<Info>), VecEnvError<<E as Env>::Error>>;
+
 /// N environments stepped in parallel on a private rayon pool.
 ///
 /// Each sub-env owns all of its state and its own random generator, and results are gathered
@@ -126,10 +130,7 @@ where
 
     /// Resets every sub-env. With `Some(seed)`, sub-env `i` gets seed `seed + i` (Gymnasium's
     /// convention); with `None` each continues its own generator.
-    pub fn reset(
-        &mut self,
-        seed: Option<u64>,
-    ) -> Result<(Vec<E::Obs>, Vec<Info>), VecEnvError<E::Error>> {
+    pub fn reset(&mut self, seed: Option<u64>) -> VecResetResult<E> {
         let results: Vec<_> = self.pool.install(|| {
             self.envs
                 .par_iter_mut()

@@ -145,7 +145,7 @@ fn next_step_autoreset_ignores_the_action_after_an_episode_ends() {
     let reset = v.step(&[vec![f32::NAN]]).unwrap();
     assert_eq!(reset.rewards[0], 0.0);
     assert!(!reset.truncated[0] && !reset.terminated[0]);
-    assert!(reset.infos[0].get("action").is_none());
+    assert!(!reset.infos[0].contains_key("action"));
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn main() {
         .into_iter()
         .filter(|n| n.starts_with("joint"))
         .collect();
-    let lim = |k: usize| d.joint(names[k]).unwrap().limits.clone();
+    let lim = |k: usize| d.joint(names[k]).unwrap().limits;
     let (l2, l3, l5) = (lim(1), lim(2), lim(4));
     let tilt: f64 = a.get(4).map(|s| s.parse().unwrap()).unwrap_or(0.0);
     let sum = (95.0 - tilt).to_radians();

@@ -107,12 +107,12 @@ impl TabletopEnv {
     fn observe(&mut self) -> Result<Observation, SimError> {
         let world = self.world.as_ref().expect("reset before observing");
         let mut obs = observe_state(world);
-        if let Some(r) = self.renderer.as_mut() {
-            if !self.scene.spec.cameras.is_empty() {
-                obs.images = r
-                    .render(world, &self.scene.spec.cameras)
-                    .map_err(SimError::Render)?;
-            }
+        if let Some(r) = self.renderer.as_mut()
+            && !self.scene.spec.cameras.is_empty()
+        {
+            obs.images = r
+                .render(world, &self.scene.spec.cameras)
+                .map_err(SimError::Render)?;
         }
         Ok(obs)
     }

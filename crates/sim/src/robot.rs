@@ -92,14 +92,11 @@ impl Robot {
         if fingers.is_empty() {
             return Err(err("no prismatic finger joint".into()));
         }
-        let site = loaded
-            .frame(GRASP_SITE)
-            .ok_or_else(|| {
-                err(format!(
-                    "no `{GRASP_SITE}` link (the point the controller drives)"
-                ))
-            })?
-            .clone();
+        let site = loaded.frame(GRASP_SITE).ok_or_else(|| {
+            err(format!(
+                "no `{GRASP_SITE}` link (the point the controller drives)"
+            ))
+        })?;
         let first_body = loaded
             .links
             .first()

@@ -165,13 +165,10 @@ impl PickPlace {
         };
         // Turn the fingers square to the object's faces while approaching (0.5 rad per unit).
         let drz = match (self.phase, self.yaw_period) {
-            (Phase::Approach | Phase::Descend, Some(period)) => {
-                let e = wrap(
-                    object_yaw(obj_pose.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
-                    period,
-                );
-                e
-            }
+            (Phase::Approach | Phase::Descend, Some(period)) => wrap(
+                object_yaw(obj_pose.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
+                period,
+            ),
             _ => 0.0,
         };
         let err = [goal[0] - site[0], goal[1] - site[1], goal[2] - site[2]];

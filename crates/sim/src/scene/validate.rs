@@ -137,15 +137,14 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
             wall,
             segments,
         } = &o.shape
+            && (wall >= radius || wall >= height || *segments < 6)
         {
-            if wall >= radius || wall >= height || *segments < 6 {
-                return Err(issue(
-                    format!("objects[{i}].shape"),
-                    "bowl needs wall < radius, wall < height and at least 6 segments",
-                    sec,
-                    Some(&o.name),
-                ));
-            }
+            return Err(issue(
+                format!("objects[{i}].shape"),
+                "bowl needs wall < radius, wall < height and at least 6 segments",
+                sec,
+                Some(&o.name),
+            ));
         }
     }
     let mut fixtures = BTreeSet::new();
@@ -441,11 +440,11 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
             }
             _ => {
                 let f = s.fixtures.iter().find(|f| f.name == p.args[0]);
-                let kind_ok = match (p.predicate.as_str(), f.map(|f| &f.kind)) {
-                    ("open" | "close", Some(FixtureKind::Drawer { .. })) => true,
-                    ("turn_on" | "turn_off", Some(FixtureKind::Knob { .. })) => true,
-                    _ => false,
-                };
+                let kind_ok = matches!(
+                    (p.predicate.as_str(), f.map(|f| &f.kind)),
+                    ("open" | "close", Some(FixtureKind::Drawer { .. }))
+                        | ("turn_on" | "turn_off", Some(FixtureKind::Knob { .. }))
+                );
                 if !kind_ok {
                     return Err(issue(
                         format!("{field}.args[0]"),

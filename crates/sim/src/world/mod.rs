@@ -92,8 +92,10 @@ impl World {
         rng: &mut R,
     ) -> Result<Self, SimError> {
         let spec = &scene.spec;
-        let mut phys = PhysicsWorld::default();
-        phys.gravity = Vector::new(0.0, 0.0, -9.81);
+        let mut phys = PhysicsWorld {
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            ..Default::default()
+        };
         phys.integration_parameters.dt = PHYSICS_DT;
         phys.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
         let table = build::table(&mut phys, &spec.table);
@@ -172,11 +174,10 @@ impl World {
             })?;
         for link in &loaded.links {
             for &c in phys.bodies[link.body].colliders() {
-                if let Some(col) = phys.colliders.get_mut(c) {
-                    if col.user_data == 0 {
-                        let name = &link.name;
-                        col.user_data = crate::visual::pack_color(robot_color(name));
-                    }
+                if let Some(col) = phys.colliders.get_mut(c)
+                    && col.user_data == 0
+                {
+                    col.user_data = crate::visual::pack_color(robot_color(&link.name));
                 }
             }
         }

@@ -1,4 +1,5 @@
-//! Prints the scripted expert's phase, action and grasp-site position every few steps.
+//! Traces the scripted expert: phase, action, grasp site, fingers and the first object every
+//! N steps. Usage: trace_expert [SCENE] [EVERY] [SEED]
 use phaselora_gym::Env;
 use phaselora_sim::{TabletopEnv, scripted::PickPlace};
 fn main() {
@@ -46,9 +47,6 @@ fn main() {
                     .map(|v| (v * 1000.0).round() / 1000.0)
                     .collect::<Vec<_>>()
             );
-            if t == 30 {
-                println!("{}", env.world().unwrap().debug_dynamics());
-            }
         }
         obs = s.obs;
         if s.terminated {
