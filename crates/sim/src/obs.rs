@@ -85,3 +85,22 @@ pub fn quat_to_axis_angle(q: [f32; 4]) -> [f32; 3] {
     let angle = 2.0 * w.acos();
     [x * angle / den, y * angle / den, z * angle / den]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_angle_of_known_rotations() {
+        assert_eq!(quat_to_axis_angle([0.0, 0.0, 0.0, 1.0]), [0.0; 3]);
+        // 90 deg about z.
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let aa = quat_to_axis_angle([0.0, 0.0, h, h]);
+        assert!((aa[2] - std::f32::consts::FRAC_PI_2).abs() < 1e-5 && aa[0].abs() < 1e-6);
+        // q and -q are the same rotation.
+        assert_eq!(quat_to_axis_angle([0.0, 0.0, -h, -h]), aa);
+        // 180 deg about x (robosuite's gripper-down quaternion).
+        let aa = quat_to_axis_angle([1.0, 0.0, 0.0, 0.0]);
+        assert!((aa[0] - std::f32::consts::PI).abs() < 1e-5);
+    }
+}

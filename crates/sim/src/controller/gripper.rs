@@ -47,3 +47,26 @@ impl GripperController {
         self.open + (self.closed - self.open) * t
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_swing_takes_two_hundred_substeps() {
+        let mut g = GripperController::new(0.035, 0.0, -1.0);
+        assert_eq!(g.target(), 0.035);
+        for _ in 0..199 {
+            g.substep(0.3);
+        }
+        assert!(g.command() < 1.0 && g.target() > 0.0);
+        g.substep(0.3);
+        assert!((g.command() - 1.0).abs() < 1e-5, "{}", g.command());
+        assert!(g.target().abs() < 1e-6);
+        // Zero holds, negative opens at the same rate.
+        g.substep(0.0);
+        assert!((g.command() - 1.0).abs() < 1e-5);
+        g.substep(-1.0);
+        assert!((g.command() - 0.99).abs() < 1e-5);
+    }
+}

@@ -166,3 +166,68 @@ impl OscPose {
         (tau, clipped)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn damped_inverse_of_singular_matrix_is_finite() {
+        let m = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
+        let inv = inv_psd3(&m);
+        assert!(inv.iter().all(|v| v.is_finite()));
+        assert!((inv[(0, 0)] - 1.0).abs() < 1e-3);
+        let inv = inv_psd3(&Matrix3::identity());
+        assert_eq!(inv, Matrix3::identity());
+    }
+
+    fn at(pos: Vector3<f64>, rot: Matrix3<f64>) -> ArmDynamics {
+        ArmDynamics {
+            site_pos: pos,
+            site_rot: rot,
+            site_linvel: Vector3::zeros(),
+            site_angvel: Vector3::zeros(),
+            jacobian: DMatrix::identity(6, 6),
+            mass: DMatrix::identity(6, 6),
+            gravity: DVector::zeros(6),
+        }
+    }
+
+    #[test]
+    fn goals_follow_robosuite_delta_semantics() {
+        let mut osc = OscPose::new(OscConfig::default());
+        let r0 = Matrix3::identity();
+        osc.set_goal(
+            &[1.0, -0.5, 0.0, 0.0, 0.0, 0.0],
+            &at(Vector3::new(0.1, 0.2, 0.3), r0),
+        );
+        let (p, r) = osc.goal().unwrap();
+        assert!((p - Vector3::new(0.15, 0.175, 0.3)).norm() < 1e-12);
+        assert_eq!(r, r0);
+        // A rotation about z by 0.5 rad/unit, left-multiplied in the world frame.
+        osc.set_goal(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.2], &at(p, r0));
+        let (_, r1) = osc.goal().unwrap();
+        let expect = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.1);
+        assert!((r1 - expect.matrix()).norm() < 1e-7);
+        // A zero rotation keeps the previous goal orientation, not the current one.
+        let drifted = Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3);
+        osc.set_goal(&[0.0; 6], &at(p, *drifted.matrix()));
+        assert_eq!(osc.goal().unwrap().1, r1);
+    }
+
+    #[test]
+    fn torques_are_clipped_and_reported() {
+        let mut osc = OscPose::new(OscConfig::default());
+        let d = at(Vector3::zeros(), Matrix3::identity());
+        osc.set_goal(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], &d);
+        let (tau, clipped) = osc.torques(&d, &[0.5; 6]);
+        assert!(clipped);
+        assert!((tau[0] - 0.5).abs() < 1e-12, "{tau}");
+        let (tau, clipped) = osc.torques(&d, &[100.0; 6]);
+        assert!(!clipped);
+        assert!(
+            (tau[0] - 150.0 * 0.05).abs() < 1e-9,
+            "F = kp * 0.05 m with unit inertia: {tau}"
+        );
+    }
+}
