@@ -42,10 +42,6 @@ impl World {
         })
     }
 
-    fn table_body(&self) -> Option<RigidBodyHandle> {
-        self.phys.colliders.get(self.table).and_then(|c| c.parent())
-    }
-
     /// Slide opening (m, positive = out) or hinge angle (rad) of a fixture's articulation.
     pub fn articulation_position(&self, fixture: &str) -> Option<f32> {
         let f = self.fixtures.iter().find(|f| f.name == fixture)?;
@@ -105,10 +101,8 @@ impl World {
                         && (a.x - b.x).hypot(a.y - b.y) < ON_XY_TOLERANCE
                         && self.bodies_in_contact(a_body, b_body)
                 } else if let Some(r) = self.scene.spec.regions.iter().find(|r| r.name == arg(1)) {
+                    // LIBERO: table regions have no parent object, so no contact test.
                     self.on_region(a, r)
-                        && self
-                            .table_body()
-                            .is_some_and(|t| self.bodies_in_contact(a_body, t))
                 } else if let Some(f) = self.fixtures.iter().find(|f| f.name == arg(1)) {
                     let h = self.phys.bodies[f.housing].translation();
                     h.z <= a.z && self.bodies_in_contact(a_body, f.housing)
@@ -121,7 +115,8 @@ impl World {
                     return false;
                 };
                 if let Some(r) = self.scene.spec.regions.iter().find(|r| r.name == arg(1)) {
-                    // LIBERO `in_box`: p_S - h - (0,0,0.01) < p_A < p_S + h.
+                    // LIBERO `in_box`: p_S - h - (0,0,0.01) < p_A < p_S + h in x and y; in z
+                    // the window starts 5 mm below the table top (our origins are bottoms).
                     let top = self.scene.spec.table.top_height;
                     let c = Vector::new(
                         0.5 * (r.rect[0] + r.rect[2]),
@@ -133,7 +128,7 @@ impl World {
                         0.5 * (r.rect[3] - r.rect[1]),
                         REGION_SITE_HALF_Z,
                     );
-                    let lo = c - h - Vector::new(0.0, 0.0, 0.01);
+                    let lo = Vector::new(c.x - h.x, c.y - h.y, top - 0.005);
                     let hi = c + h;
                     a.x > lo.x && a.y > lo.y && a.z > lo.z && a.x < hi.x && a.y < hi.y && a.z < hi.z
                 } else if let Some(ib) = self.object_index(arg(1)) {

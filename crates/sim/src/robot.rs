@@ -51,6 +51,10 @@ pub struct ArmDynamics {
     pub mass: DMatrix<f64>,
     /// Torques that cancel gravity on every link (N m).
     pub gravity: DVector<f64>,
+    /// Arm joint positions (rad).
+    pub q: DVector<f64>,
+    /// Arm joint velocities (rad/s).
+    pub qdot: DVector<f64>,
 }
 
 fn v3(v: Vector) -> Vector3<f64> {
@@ -83,9 +87,9 @@ impl Robot {
             }
         }
         fingers.sort_by_key(|&i| loaded.joints[i].mimic_of.is_some());
-        if arm.len() != 6 {
+        if arm.len() < 6 {
             return Err(err(format!(
-                "expected 6 revolute arm joints, found {}",
+                "expected at least 6 revolute arm joints, found {}",
                 arm.len()
             )));
         }
@@ -226,6 +230,10 @@ impl Robot {
         let m = site.rotation;
         let cols = [m * Vector::X, m * Vector::Y, m * Vector::Z];
         let site_rot = Matrix3::from_columns(&[v3(cols[0]), v3(cols[1]), v3(cols[2])]);
+        let qs = self.loaded.joint_positions(joints);
+        let v = mb.generalized_velocity();
+        let q = DVector::from_iterator(n, self.arm.iter().map(|&i| qs[i] as f64));
+        let qdot = DVector::from_iterator(n, dofs.iter().map(|&d| v[d] as f64));
         ArmDynamics {
             site_pos,
             site_rot,
@@ -234,6 +242,8 @@ impl Robot {
             jacobian,
             mass,
             gravity,
+            q,
+            qdot,
         }
     }
 

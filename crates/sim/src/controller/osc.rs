@@ -48,6 +48,8 @@ impl Default for OscConfig {
 #[derive(Debug, Clone)]
 pub struct OscPose {
     config: OscConfig,
+    /// Nullspace posture (joint angles at reset), used only by arms with more than 6 joints.
+    posture: Option<DVector<f64>>,
     goal_pos: Option<Vector3<f64>>,
     goal_rot: Option<Matrix3<f64>>,
 }
@@ -72,6 +74,7 @@ impl OscPose {
     pub fn new(config: OscConfig) -> Self {
         Self {
             config,
+            posture: None,
             goal_pos: None,
             goal_rot: None,
         }
@@ -102,10 +105,12 @@ impl OscPose {
         }
     }
 
-    /// Holds the given pose exactly (used to start episodes at rest).
+    /// Holds the given pose exactly and takes the current joint angles as the nullspace
+    /// posture (robosuite: the joint configuration at reset). Used to start episodes.
     pub fn hold(&mut self, dyn_: &ArmDynamics) {
         self.goal_pos = Some(dyn_.site_pos);
         self.goal_rot = Some(dyn_.site_rot);
+        self.posture = Some(dyn_.q.clone());
     }
 
     /// Joint torques for this substep, clipped to `limits`; returns the torques and whether any
@@ -151,6 +156,20 @@ impl OscPose {
                 ])
         };
         let mut tau = dyn_.jacobian.transpose() * wrench + &dyn_.gravity;
+        if n > 6
+            && let Some(q0) = &self.posture
+        {
+            // robosuite's nullspace posture task: N^T M (kp (q0 - q) - kd qdot), N = I - Jbar J,
+            // Jbar = M^-1 J^T Lambda (dynamically consistent: it adds no task-space force).
+            let (kp_null, kd_null) = (10.0, 2.0 * 10f64.sqrt());
+            let jmj = &dyn_.jacobian * &minv * dyn_.jacobian.transpose();
+            if let Some(lambda) = jmj.try_inverse() {
+                let jbar = &minv * dyn_.jacobian.transpose() * lambda;
+                let nullspace = DMatrix::identity(n, n) - jbar * &dyn_.jacobian;
+                let posture = (q0 - &dyn_.q) * kp_null - &dyn_.qdot * kd_null;
+                tau += nullspace.transpose() * (&dyn_.mass * posture);
+            }
+        }
         if tau.iter().any(|v| !v.is_finite()) {
             // Never feed NaN to the physics: fall back to gravity compensation alone.
             tau = dyn_.gravity.map(|g| if g.is_finite() { g } else { 0.0 });
@@ -190,7 +209,45 @@ mod tests {
             jacobian: DMatrix::identity(6, 6),
             mass: DMatrix::identity(6, 6),
             gravity: DVector::zeros(6),
+            q: DVector::zeros(6),
+            qdot: DVector::zeros(6),
         }
+    }
+
+    #[test]
+    fn nullspace_posture_adds_no_task_space_acceleration() {
+        // A 7-joint arm with a generic Jacobian and mass matrix.
+        let n = 7;
+        let jac = DMatrix::from_fn(6, n, |r, c| {
+            ((r * 7 + c * 3) % 11) as f64 / 11.0 - 0.4 + if r == c { 1.0 } else { 0.0 }
+        });
+        let a = DMatrix::from_fn(n, n, |r, c| ((r * 5 + c * 2) % 7) as f64 / 7.0);
+        let mass = &a * a.transpose() + DMatrix::identity(n, n);
+        let base = ArmDynamics {
+            site_pos: Vector3::zeros(),
+            site_rot: Matrix3::identity(),
+            site_linvel: Vector3::zeros(),
+            site_angvel: Vector3::zeros(),
+            jacobian: jac.clone(),
+            mass: mass.clone(),
+            gravity: DVector::zeros(n),
+            q: DVector::zeros(n),
+            qdot: DVector::zeros(n),
+        };
+        let mut osc = OscPose::new(OscConfig::default());
+        osc.hold(&base);
+        let moved = ArmDynamics {
+            q: DVector::from_element(n, 0.3),
+            ..base
+        };
+        let (tau, _) = osc.torques(&moved, &[1e6; 7]);
+        assert!(tau.norm() > 1e-3, "the posture task must act when q != q0");
+        // Task-space acceleration J M^-1 tau of the nullspace torque is zero.
+        let acc = &jac * mass.try_inverse().unwrap() * &tau;
+        assert!(
+            acc.norm() < 1e-9 * tau.norm().max(1.0),
+            "task acceleration {acc}"
+        );
     }
 
     #[test]

@@ -87,6 +87,23 @@ pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) ->
     }
 }
 
+/// Adds a one-joint multibody rooted at the fixed housing, without contacts between the
+/// housing and its moving part (they touch by design: a drawer in its slot, a knob on its base).
+fn insert_articulation(
+    world: &mut PhysicsWorld,
+    housing: RigidBodyHandle,
+    body: RigidBodyHandle,
+    joint: impl Into<GenericJoint>,
+) {
+    if let Some(handle) = world
+        .multibody_joints
+        .insert(housing, body, joint.into(), true)
+        && let Some((mb, _)) = world.multibody_joints.get_mut(handle)
+    {
+        mb.set_self_contacts_enabled(false);
+    }
+}
+
 /// A fixture: its housing boxes on a fixed body, plus the moving part of an articulation on a
 /// one-joint multibody rooted at the housing.
 pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f32) -> FixtureBody {
@@ -152,7 +169,7 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
                 .limits([0.0, *travel])
                 .motor_model(MotorModel::ForceBased)
                 .motor_velocity(0.0, *damping);
-            world.multibody_joints.insert(housing, body, joint, true);
+            insert_articulation(world, housing, body, joint);
             Some(Articulation {
                 body,
                 axis: -Vector::X,
@@ -184,7 +201,7 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
                 .limits(*range)
                 .motor_model(MotorModel::ForceBased)
                 .motor_velocity(0.0, 0.01);
-            world.multibody_joints.insert(housing, body, joint, true);
+            insert_articulation(world, housing, body, joint);
             Some(Articulation {
                 body,
                 axis: Vector::Z,

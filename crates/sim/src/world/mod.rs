@@ -81,6 +81,8 @@ pub struct World {
     pub(crate) gripper: GripperController,
     pub(crate) finger_target: f32,
     pub(crate) time: f64,
+    /// A wrench applied to one body on every substep (tools and tests).
+    pub(crate) external_wrench: Option<(RigidBodyHandle, Vector, Vector)>,
 }
 
 impl World {
@@ -197,6 +199,7 @@ impl World {
             gripper,
             finger_target,
             time: 0.0,
+            external_wrench: None,
         };
         world.set_finger_target(finger_target);
         let dyn_ = world.dynamics();
@@ -307,7 +310,14 @@ impl World {
         let dyn_ = self.dynamics();
         let (tau, clipped) = self.osc.torques(&dyn_, &self.robot.effort);
         for (_, b) in self.phys.bodies.iter_mut() {
+            b.reset_forces(false);
             b.reset_torques(false);
+        }
+        if let Some((body, force, torque)) = self.external_wrench
+            && let Some(b) = self.phys.bodies.get_mut(body)
+        {
+            b.add_force(force, true);
+            b.add_torque(torque, true);
         }
         self.robot.apply_arm_torques(
             &mut self.phys.bodies,
@@ -339,6 +349,43 @@ impl World {
         for _ in 0..n {
             self.substep(None);
         }
+    }
+
+    /// Teleports an object (pose of its bottom centre, world frame) and zeroes its velocity,
+    /// as LIBERO's `set_init_state` does. Returns false for an unknown name.
+    pub fn set_object_pose(&mut self, name: &str, pose: Pose) -> bool {
+        let Some(o) = self.objects.iter().find(|o| o.name == name) else {
+            return false;
+        };
+        let Some(b) = self.phys.bodies.get_mut(o.body) else {
+            return false;
+        };
+        b.set_position(pose, true);
+        b.set_linvel(Vector::ZERO, true);
+        b.set_angvel(Vector::ZERO, true);
+        true
+    }
+
+    /// Pushes an articulated fixture's moving part for `substeps` physics steps (the arm keeps
+    /// its goal): a force (N) along the drawer's opening direction, or a torque (N m) about the
+    /// knob's axis. Returns false when the fixture has no articulation.
+    pub fn push_articulation(&mut self, fixture: &str, effort: f32, substeps: usize) -> bool {
+        let Some(f) = self.fixtures.iter().find(|f| f.name == fixture) else {
+            return false;
+        };
+        let Some(a) = f.articulation.clone() else {
+            return false;
+        };
+        let axis = self.phys.bodies[f.housing].rotation() * a.axis;
+        let (force, torque) = if a.revolute {
+            (Vector::ZERO, axis * effort)
+        } else {
+            (axis * effort, Vector::ZERO)
+        };
+        self.external_wrench = Some((a.body, force, torque));
+        self.hold(substeps);
+        self.external_wrench = None;
+        true
     }
 
     /// Every collider as a drawable shape, in a stable order.
