@@ -170,7 +170,7 @@ fn observation_space(scene: &Scene) -> Space {
     m.insert("grasp_site_axis_angle".into(), unbounded(3));
     m.insert(
         "finger_positions".into(),
-        Space::Box(BoxSpace::uniform(-0.001, 0.036, vec![2]).expect("box")),
+        Space::Box(BoxSpace::uniform(-0.036, 0.036, vec![2]).expect("box")),
     );
     m.insert(
         "gripper_command".into(),

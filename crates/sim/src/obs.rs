@@ -1,5 +1,5 @@
 //! Observations of the tabletop env. Frames and units: world frame (+z up, metres), joint
-//! angles in radians, finger positions in metres of opening per finger (0 = closed),
+//! angles in radians, finger joint positions in metres (robosuite's `gripper_qpos` signs),
 //! quaternions `[x, y, z, w]` (robosuite's `eef_quat` order), axis-angle = unit axis times
 //! angle (rad), the representation openpi feeds pi0.5.
 
@@ -38,7 +38,9 @@ pub struct Observation {
     pub grasp_site_quaternion: [f32; 4],
     /// Grasp-site orientation as axis-angle (rad).
     pub grasp_site_axis_angle: [f32; 3],
-    /// Finger openings (m), leader finger first.
+    /// Finger joint positions (m), leader first: the leader's is its opening (0 closed, 0.035
+    /// open), the mimic finger's is its negative, as robosuite's `gripper_qpos`
+    /// (LIBERO reports (0.0387, -0.0387) open).
     pub finger_positions: Vec<f32>,
     /// Internal rate-limited gripper command in [-1, 1].
     pub gripper_command: f32,

@@ -66,7 +66,8 @@ impl World {
         }
     }
 
-    fn on_region(&self, a: Vector, r: &RegionSpec) -> bool {
+    /// LIBERO's `TargetZone` site of a table region: centre and half extents.
+    fn region_site(&self, r: &RegionSpec) -> (Vector, Vector) {
         let top = self.scene.spec.table.top_height;
         let c = Vector::new(
             0.5 * (r.rect[0] + r.rect[2]),
@@ -78,6 +79,11 @@ impl World {
             0.5 * (r.rect[3] - r.rect[1]),
             REGION_SITE_HALF_Z,
         );
+        (c, h)
+    }
+
+    fn on_region(&self, a: Vector, r: &RegionSpec) -> bool {
+        let (c, h) = self.region_site(r);
         let d = a - c;
         // LIBERO `under`: h_z - 0.005 < d_z < h_z + 0.10 and |d_x| < h_x, |d_y| < h_y. The z
         // window is relative to the site centre, which sits 2 cm above the table.
@@ -118,16 +124,7 @@ impl World {
                     // LIBERO `in_box`: p_S - h - (0,0,0.01) < p_A < p_S + h in x and y; in z
                     // the window starts 5 mm below the table top (our origins are bottoms).
                     let top = self.scene.spec.table.top_height;
-                    let c = Vector::new(
-                        0.5 * (r.rect[0] + r.rect[2]),
-                        0.5 * (r.rect[1] + r.rect[3]),
-                        top + REGION_SITE_Z,
-                    );
-                    let h = Vector::new(
-                        0.5 * (r.rect[2] - r.rect[0]),
-                        0.5 * (r.rect[3] - r.rect[1]),
-                        REGION_SITE_HALF_Z,
-                    );
+                    let (c, h) = self.region_site(r);
                     let lo = Vector::new(c.x - h.x, c.y - h.y, top - 0.005);
                     let hi = c + h;
                     a.x > lo.x && a.y > lo.y && a.z > lo.z && a.x < hi.x && a.y < hi.y && a.z < hi.z

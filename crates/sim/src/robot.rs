@@ -157,7 +157,7 @@ impl Robot {
         (qa, va)
     }
 
-    /// Finger positions (m, opening per finger, positive = open).
+    /// Finger joint positions (m): the leader's opening, the mimic finger's negative opening.
     pub(crate) fn finger_positions(&self, joints: &MultibodyJointSet) -> Vec<f32> {
         let q = self.loaded.joint_positions(joints);
         self.fingers.iter().map(|&i| q[i]).collect()

@@ -1,0 +1,148 @@
+//! `bench_policy`: training-step time (batch 32) and inference latency per action chunk
+//! (10 Euler steps, batch 1) for every adapter at a preset (default `small`), on the flex CPU
+//! backend unless `--device` says otherwise. Medians over `--runs` (≥ 5) timed runs after one
+//! warm-up; prints a table and ONE JSON object on the last stdout line.
+
+use anyhow::Result;
+use clap::Parser;
+use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
+use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
+use phaselora_policy::device::parse_device;
+use phaselora_policy::model::{PolicyConfig, VlaModel};
+use phaselora_policy::policy::Policy;
+use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::weak_targets::WeakTargetConfig;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(about = "Benchmark train step and inference latency per adapter")]
+struct Args {
+    /// Preset.
+    #[arg(long, default_value = "small")]
+    preset: String,
+    /// Device.
+    #[arg(long, default_value = "cpu")]
+    device: String,
+    /// Timed runs per measurement (≥ 5), interleaved across adapters.
+    #[arg(long, default_value_t = 9)]
+    runs: usize,
+    /// Batch size of the training step.
+    #[arg(long, default_value_t = 32)]
+    batch_size: usize,
+    /// Comma-separated adapters (default: all, plus the dense pretraining step `pretrain`).
+    #[arg(long)]
+    adapters: Option<String>,
+    /// Prefix / expert ranks.
+    #[arg(long, default_value_t = 8)]
+    vlm_rank: usize,
+    /// Expert rank.
+    #[arg(long, default_value_t = 16)]
+    expert_rank: usize,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let runs = args.runs.max(5);
+    let tmp = std::env::temp_dir().join(format!("bench_policy_{}", std::process::id()));
+    let cfg_s = dataset::SynthConfig {
+        episodes: 4,
+        steps: 40,
+        image_size: 32,
+        ..Default::default()
+    };
+    dataset::generate(&tmp, &cfg_s)?;
+    let ds = EpisodeDataset::open(&tmp)?;
+    let tok = Tokenizer::build(
+        ds.episodes
+            .iter()
+            .map(|e| e.header.meta.instruction.as_str()),
+        4096,
+        64,
+        12,
+    );
+    let norm = TrainingSet::compute_stats(&ds)?;
+    let set = TrainingSet::new(ds, norm.clone(), tok.clone(), &WeakTargetConfig::default())?;
+    let mut base_cfg =
+        PolicyConfig::preset(&args.preset, cfg_s.cameras.clone(), 3, tok.vocab_size())?;
+    base_cfg.max_text_len = tok.max_len;
+    let ad = parse_device(&args.device)?.autodiff();
+    let plain = parse_device(&args.device)?;
+    let names: Vec<String> = match &args.adapters {
+        Some(s) => s.split(',').map(|x| x.trim().to_string()).collect(),
+        None => std::iter::once("pretrain".to_string())
+            .chain(AdapterKind::ALL.iter().map(|k| k.name().to_string()))
+            .collect(),
+    };
+    let idx: Vec<(usize, usize)> = (0..args.batch_size)
+        .map(|i| set.index[(i * 7) % set.index.len()])
+        .collect();
+    let batch_ad = set.batch(&base_cfg, &idx, None, &ad)?;
+    let step0 = set.dataset.read_step(0, 5)?;
+    let obs = Observation {
+        images: step0.images.clone(),
+        state: step0.state.clone(),
+        instruction: set.dataset.episodes[0].header.meta.instruction.clone(),
+    };
+    // Build every variant first, then time them round-robin so that machine noise hits all alike.
+    let mut variants = Vec::new();
+    for name in &names {
+        let tc = TrainConfig {
+            batch_size: args.batch_size,
+            augment: false,
+            warmup: 0,
+            lr: 1e-4,
+            ..TrainConfig::default()
+        };
+        let (trainer, cfg) = if name == "pretrain" {
+            (
+                Trainer::pretrain(base_cfg.clone(), tc, &ad)?,
+                base_cfg.clone(),
+            )
+        } else {
+            let kind = AdapterKind::parse(name)
+                .ok_or_else(|| anyhow::anyhow!("unknown adapter {name}"))?;
+            let mut cfg = base_cfg.clone();
+            cfg.adapter = Some(AdapterSettings::new(kind, args.vlm_rank, args.expert_rank));
+            (
+                Trainer::finetune(VlaModel::new(&base_cfg, 0, &ad), cfg.clone(), tc, &ad)?,
+                cfg,
+            )
+        };
+        let model = VlaModel::new(&base_cfg, 0, &plain).attach_adapters(&cfg, 0, &plain);
+        let policy = Policy::from_parts(cfg.clone(), model, norm.clone(), tok.clone(), &plain);
+        variants.push((name.clone(), trainer, policy, Vec::new(), Vec::new()));
+    }
+    for run in 0..=runs {
+        for (_, trainer, policy, train_ms, infer_ms) in variants.iter_mut() {
+            let t = Instant::now();
+            trainer.step_on_batch(&batch_ad)?;
+            let tt = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            let _ = policy.infer(&obs)?;
+            let it = t.elapsed().as_secs_f64() * 1e3;
+            if run > 0 {
+                train_ms.push(tt);
+                infer_ms.push(it);
+            }
+        }
+    }
+    let mut results = serde_json::Map::new();
+    for (name, _, _, train_ms, infer_ms) in variants {
+        let (tm, im) = (median(train_ms), median(infer_ms));
+        println!("{name:<20} {tm:>14.1} {im:>18.2}");
+        results.insert(
+            name.clone(),
+            serde_json::json!({"train_step_ms": tm, "infer_chunk_ms": im}),
+        );
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "results": results});
+    println!("{out}");
+    Ok(())
+}

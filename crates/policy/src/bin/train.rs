@@ -1,0 +1,346 @@
+//! `train`: synthetic data, dataset validation, pretraining, fine-tuning and parameter counts.
+//!
+//! Examples:
+//! ```text
+//! train synth --out data/synth --episodes 32
+//! train validate data/synth
+//! train pretrain --data data/synth --out runs/pre --steps 2000 --lr 3e-4
+//! train finetune --base runs/pre/checkpoint --data data/synth --adapter phaselora --out runs/ft
+//! train params --preset small
+//! ```
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
+use phaselora_policy::checkpoint;
+use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
+use phaselora_policy::device::parse_device;
+use phaselora_policy::model::{PolicyConfig, VlaModel};
+use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::weak_targets::WeakTargetConfig;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "train",
+    about = "PhaseLoRA policy: pretrain a mini-VLA, fine-tune it with an adapter, inspect datasets and parameter counts.\n\nA run folder holds `checkpoint/` (safetensors + config + norm stats + tokenizer + optimizer state) and `metrics.jsonl` (one JSON object per logged step)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Write a synthetic demonstration dataset (no simulator needed).
+    Synth {
+        /// Output dataset folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Episodes.
+        #[arg(long, default_value_t = 32)]
+        episodes: usize,
+        /// Steps per episode.
+        #[arg(long, default_value_t = 40)]
+        steps: usize,
+        /// Image side.
+        #[arg(long, default_value_t = 32)]
+        image_size: u32,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Validate a dataset folder and print a JSON report (exit code 1 on problems).
+    Validate {
+        /// Dataset folder.
+        dir: PathBuf,
+    },
+    /// Pretrain the full policy on a (multi-task) dataset.
+    Pretrain(RunArgs),
+    /// Fine-tune a frozen pretrained base with an adapter on one suite's dataset.
+    Finetune {
+        #[command(flatten)]
+        run: RunArgs,
+        /// Pretrained checkpoint folder.
+        #[arg(long)]
+        base: PathBuf,
+        /// Adapter: lora, highrank_lora, dora, lora_moe, lora_sp, phaselora, random_descriptors, scalar_gate, no_proxy, p_only, e_only, no_pe.
+        #[arg(long, default_value = "phaselora")]
+        adapter: String,
+        /// Prefix-side LoRA rank.
+        #[arg(long, default_value_t = 8)]
+        vlm_rank: usize,
+        /// Action-expert rank.
+        #[arg(long, default_value_t = 16)]
+        expert_rank: usize,
+        /// Use the public code's ablation route modes.
+        #[arg(long)]
+        reference_route_modes: bool,
+        /// Feed the state to the router (public code).
+        #[arg(long)]
+        router_state_input: bool,
+    },
+    /// Print trainable parameter counts and % for every method (JSON on the last line).
+    Params {
+        /// Preset.
+        #[arg(long, default_value = "small")]
+        preset: String,
+        /// Prefix-side LoRA rank.
+        #[arg(long, default_value_t = 8)]
+        vlm_rank: usize,
+        /// Action-expert rank.
+        #[arg(long, default_value_t = 16)]
+        expert_rank: usize,
+    },
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Dataset folder.
+    #[arg(long)]
+    data: PathBuf,
+    /// Run folder (checkpoint/ and metrics.jsonl).
+    #[arg(long)]
+    out: PathBuf,
+    /// Model preset (tiny, small, base); pretraining only (fine-tuning keeps the base's).
+    #[arg(long, default_value = "small")]
+    preset: String,
+    /// Device: cpu (flex), cuda[:N] (feature cuda), wgpu (feature wgpu).
+    #[arg(long, default_value = "cpu")]
+    device: String,
+    /// Optimizer steps.
+    #[arg(long, default_value_t = 1000)]
+    steps: usize,
+    /// Batch size.
+    #[arg(long, default_value_t = 32)]
+    batch_size: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 5e-5)]
+    lr: f64,
+    /// Warmup steps.
+    #[arg(long, default_value_t = 100)]
+    warmup: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Checkpoint every N steps (and at the end).
+    #[arg(long, default_value_t = 500)]
+    checkpoint_every: usize,
+    /// Disable image augmentation.
+    #[arg(long)]
+    no_augment: bool,
+    /// Continue from `<out>/checkpoint` (bitwise-identical continuation).
+    #[arg(long)]
+    resume: bool,
+}
+
+impl RunArgs {
+    fn train_config(&self) -> TrainConfig {
+        TrainConfig {
+            batch_size: self.batch_size,
+            steps: self.steps,
+            lr: self.lr,
+            warmup: self.warmup,
+            seed: self.seed,
+            augment: !self.no_augment,
+            ..TrainConfig::default()
+        }
+    }
+}
+
+fn run_loop(mut trainer: Trainer, set: &TrainingSet, args: &RunArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let ckpt = args.out.join("checkpoint");
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(args.out.join("metrics.jsonl"))?;
+    let total = trainer.train.steps;
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("static template"),
+    );
+    bar.set_position(trainer.step as u64);
+    let start = std::time::Instant::now();
+    let first = trainer.step;
+    while trainer.step < total {
+        let m = trainer.train_step(set)?;
+        let sps = (trainer.step - first) as f64 / start.elapsed().as_secs_f64();
+        let f = |v: Option<f32>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "-".into());
+        bar.set_message(format!(
+            "loss {:.4} flow {:.4} P {} E {} | {sps:.2} steps/s",
+            m.loss,
+            m.flow,
+            f(m.p_loss),
+            f(m.e_loss)
+        ));
+        bar.inc(1);
+        let mut j = serde_json::to_value(&m)?;
+        j["steps_per_s"] = serde_json::json!(sps);
+        writeln!(log, "{j}")?;
+        if (args.checkpoint_every > 0 && trainer.step.is_multiple_of(args.checkpoint_every))
+            || trainer.step == total
+        {
+            trainer.save(&ckpt, &set.norm, &set.tokenizer)?;
+        }
+    }
+    bar.finish();
+    println!(
+        "{}",
+        serde_json::json!({"checkpoint": ckpt, "steps": trainer.step})
+    );
+    Ok(())
+}
+
+fn open_set(data: &Path, norm: Option<dataset::NormStats>, tok: Tokenizer) -> Result<TrainingSet> {
+    let ds = EpisodeDataset::open(data)?;
+    let norm = match norm {
+        Some(n) => n,
+        None => TrainingSet::compute_stats(&ds)?,
+    };
+    Ok(TrainingSet::new(
+        ds,
+        norm,
+        tok,
+        &WeakTargetConfig::default(),
+    )?)
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Synth {
+            out,
+            episodes,
+            steps,
+            image_size,
+            seed,
+        } => {
+            let cfg = dataset::SynthConfig {
+                episodes,
+                steps,
+                image_size,
+                seed,
+                ..Default::default()
+            };
+            let eps = dataset::generate(&out, &cfg)?;
+            println!(
+                "{}",
+                serde_json::json!({"dataset": out, "episodes": eps.len()})
+            );
+        }
+        Cmd::Validate { dir } => {
+            let r = dataset::validate(&dir)?;
+            println!("{}", serde_json::to_string(&r)?);
+            if !r.problems.is_empty() {
+                std::process::exit(1);
+            }
+        }
+        Cmd::Pretrain(args) => {
+            let device = parse_device(&args.device)?.autodiff();
+            let ckpt = args.out.join("checkpoint");
+            if args.resume && ckpt.exists() {
+                let mut trainer = Trainer::resume(&ckpt, &device)?;
+                // Only the stopping point may change on resume; everything else is restored.
+                trainer.train.steps = args.steps;
+                let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
+                let set = open_set(&args.data, Some(norm), tok)?;
+                return run_loop(trainer, &set, &args);
+            }
+            let ds = EpisodeDataset::open(&args.data)?;
+            let tok = Tokenizer::build(
+                ds.episodes
+                    .iter()
+                    .map(|e| e.header.meta.instruction.as_str()),
+                4096,
+                64,
+                12,
+            );
+            let h = &ds.episodes[0].header;
+            let cams = h.cameras.iter().map(|c| c.name.clone()).collect();
+            let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;
+            cfg.max_text_len = tok.max_len;
+            let set = open_set(&args.data, None, tok)?;
+            run_loop(
+                Trainer::pretrain(cfg, args.train_config(), &device)?,
+                &set,
+                &args,
+            )?;
+        }
+        Cmd::Finetune {
+            run: args,
+            base,
+            adapter,
+            vlm_rank,
+            expert_rank,
+            reference_route_modes,
+            router_state_input,
+        } => {
+            let device = parse_device(&args.device)?.autodiff();
+            let ckpt = args.out.join("checkpoint");
+            if args.resume && ckpt.exists() {
+                let mut trainer = Trainer::resume(&ckpt, &device)?;
+                // Only the stopping point may change on resume; everything else is restored.
+                trainer.train.steps = args.steps;
+                let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
+                let set = open_set(&args.data, Some(norm), tok)?;
+                return run_loop(trainer, &set, &args);
+            }
+            let Some(kind) = AdapterKind::parse(&adapter) else {
+                bail!("unknown adapter `{adapter}`")
+            };
+            let (meta, _, tok) = checkpoint::load_meta(&base)?;
+            let base_model = checkpoint::load_params(
+                VlaModel::new(&meta.policy, meta.init_seed, &device),
+                &base,
+            )?;
+            let mut cfg = meta.policy.clone();
+            let mut s = AdapterSettings::new(kind, vlm_rank, expert_rank);
+            s.reference_route_modes = reference_route_modes;
+            cfg.adapter = Some(s);
+            cfg.router_state_input = router_state_input;
+            let set = open_set(&args.data, None, tok)?;
+            let h = &set.dataset.episodes[0].header;
+            if h.state_dim != cfg.state_dim {
+                bail!(
+                    "dataset state_dim {} differs from the base's {}",
+                    h.state_dim,
+                    cfg.state_dim
+                );
+            }
+            let mut tc = args.train_config();
+            tc.seed = args.seed;
+            let mut trainer = Trainer::finetune(base_model, cfg, tc, &device)?;
+            trainer.init_seed = meta.init_seed;
+            run_loop(trainer, &set, &args)?;
+        }
+        Cmd::Params {
+            preset,
+            vlm_rank,
+            expert_rank,
+        } => {
+            let cfg = PolicyConfig::preset(&preset, vec!["base".into(), "wrist".into()], 3, 128)?;
+            let rows = phaselora_policy::params::table(
+                &cfg,
+                &AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank),
+                &burn::tensor::Device::flex(),
+            );
+            println!(
+                "{:<20} {:>5} {:>5} {:>12} {:>12} {:>8}",
+                "method", "r_vlm", "r_ae", "trainable", "total", "%"
+            );
+            for r in &rows {
+                println!(
+                    "{:<20} {:>5} {:>5} {:>12} {:>12} {:>7.2}%",
+                    r.method, r.vlm_rank, r.expert_rank, r.trainable, r.total, r.percent
+                );
+            }
+            println!("{}", serde_json::to_string(&rows)?);
+        }
+    }
+    Ok(())
+}

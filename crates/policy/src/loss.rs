@@ -1,0 +1,169 @@
+//! Training losses (paper eq. 11, App. A.6): flow-matching MSE (mean over `[b, H, 7]`)
+//! `+ 0.5 Huber(P̂, P; δ = 0.1) + 0.2 BCE(Ê, E)` (router-supervised methods)
+//! `+ 1e-5 Σ_layers (||B_P||² + ||B_E||² + ||B_PE||²)` (PhaseLoRA family; the public code has no
+//! such term: set `reg_weight = 0` to follow it) `+` LoRA-SP's auxiliary losses. P̂ and Ê are not
+//! detached, so the flow loss also trains the router.
+
+use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
+use crate::dataset::TrainBatch;
+use crate::model::{PolicyConfig, VlaModel};
+use crate::rng::SeededRng;
+use crate::train::TrainConfig;
+use burn::tensor::activation::softplus;
+use burn::tensor::{Tensor, TensorData};
+
+/// Loss terms of one step.
+#[derive(Clone, Debug)]
+pub struct LossParts {
+    /// Total loss (differentiable).
+    pub total: Tensor<1>,
+    /// Flow-matching MSE.
+    pub flow: Tensor<1>,
+    /// P Huber loss (0 when unsupervised).
+    pub p: Option<Tensor<1>>,
+    /// E BCE loss (0 when unsupervised).
+    pub e: Option<Tensor<1>>,
+    /// Predicted descriptors `[b]`, if any.
+    pub descriptors: Option<(Tensor<1>, Tensor<1>)>,
+}
+
+/// `0.5 x²` for `|x| < δ`, else `δ (|x| − δ/2)`, averaged (PyTorch `huber_loss`).
+pub fn huber(pred: Tensor<1>, target: Tensor<1>, delta: f32) -> Tensor<1> {
+    let ax = (pred - target).abs();
+    let m = ax.clone().clamp_max(delta);
+    (m.clone().square().mul_scalar(0.5) + (ax - m).mul_scalar(delta)).mean()
+}
+
+/// Binary cross-entropy from logits, averaged: `softplus(l) − y l`.
+pub fn bce_with_logits(logit: Tensor<1>, target: Tensor<1>) -> Tensor<1> {
+    (softplus(logit.clone(), 1.0) - logit.mul(target)).mean()
+}
+
+/// Sum of `||B_P||² + ||B_E||² + ||B_PE||²` over the expert's PhaseLoRA layers.
+pub fn descriptor_regulariser(model: &VlaModel) -> Option<Tensor<1>> {
+    model
+        .expert_layers
+        .iter()
+        .flat_map(|l| l.proj.all())
+        .filter_map(|p| match &p.adapter {
+            Some(Adapter::PhaseLora(a)) => a.descriptor_sq_norm(),
+            _ => None,
+        })
+        .reduce(|a, b| a + b)
+}
+
+/// Descriptors for a batch: from the router, or random (`random_descriptors`), or none.
+pub fn descriptors(
+    model: &VlaModel,
+    cfg: &PolicyConfig,
+    cache: &crate::model::PrefixCache,
+    input: &crate::model::ModelInput,
+    rng: &mut SeededRng,
+    train: bool,
+) -> Option<(crate::router::RouterOutput, bool)> {
+    let kind = cfg.adapter.as_ref()?.kind;
+    let device = input.state.device();
+    let b = input.state.dims()[0];
+    if kind == AdapterKind::RandomDescriptors {
+        let p: Vec<f32> = (0..b).map(|_| rng.uniform()).collect();
+        let e: Vec<f32> = (0..b).map(|_| rng.uniform()).collect();
+        let p = Tensor::<1>::from_data(TensorData::new(p, [b]), &device);
+        let e = Tensor::<1>::from_data(TensorData::new(e, [b]), &device);
+        return Some((
+            crate::router::RouterOutput {
+                p_logit: p.clone(),
+                e_logit: e.clone(),
+                p,
+                e,
+            },
+            false,
+        ));
+    }
+    let router = model.router.as_ref()?;
+    let pool = VlaModel::prefix_summary(cache, &input.prefix_valid);
+    let dropout = (train && cfg.router_dropout > 0.0).then(|| {
+        let (t, h) = (cfg.history_len(), cfg.router_hidden);
+        let keep = 1.0 - cfg.router_dropout;
+        let m: Vec<f32> = (0..b * t * h)
+            .map(|_| {
+                if rng.uniform() < keep {
+                    1.0 / keep
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Tensor::<3>::from_data(TensorData::new(m, [b, t, h]), &device)
+    });
+    let state = cfg.router_state_input.then(|| input.state.clone());
+    Some((
+        router.forward(pool, state, input.history.clone(), dropout),
+        true,
+    ))
+}
+
+/// The training loss of a batch (draws noise, τ, dropout and random descriptors from `rng`).
+pub fn compute_loss(
+    model: &VlaModel,
+    cfg: &PolicyConfig,
+    tc: &TrainConfig,
+    batch: &TrainBatch,
+    rng: &mut SeededRng,
+) -> LossParts {
+    let device = batch.actions.device();
+    let mut ctx = AdapterCtx::plain(false);
+    let cache = model.encode_prefix(&batch.input, &mut ctx);
+    let desc = descriptors(model, cfg, &cache, &batch.input, rng, true);
+    let kind = cfg.adapter.as_ref().map(|a| a.kind);
+    let reference = cfg
+        .adapter
+        .as_ref()
+        .map(|a| a.reference_route_modes)
+        .unwrap_or(false);
+    if let (Some((d, _)), Some(k)) = (&desc, kind) {
+        ctx.route = Some(Route::new(k, d.p.clone(), d.e.clone(), reference));
+    }
+    let [b, h, ad] = batch.actions.dims();
+    let eps = crate::flow::noise(rng, [b, h, ad], &device);
+    let tau = crate::flow::sample_tau(rng, b);
+    let (x_tau, u) = crate::flow::interpolate(batch.actions.clone(), eps, &tau, &device);
+    let tau_t = Tensor::<1>::from_data(TensorData::new(tau, [b]), &device);
+    let v = model.velocity(&cache, x_tau, tau_t, &mut ctx);
+    let flow = (v - u).square().mean();
+    let mut total = flow.clone();
+    let (mut lp, mut le) = (None, None);
+    if let (Some((d, true)), Some(k)) = (&desc, kind)
+        && k.router_supervised()
+    {
+        let [use_p, use_e] = match (k, reference) {
+            (AdapterKind::POnly, false) => [true, false],
+            (AdapterKind::EOnly, false) => [false, true],
+            _ => [true, true],
+        };
+        let p_loss = huber(d.p.clone(), batch.p_target.clone(), tc.huber_delta);
+        let e_loss = bce_with_logits(d.e_logit.clone(), batch.e_target.clone());
+        if use_p {
+            total = total + p_loss.clone().mul_scalar(tc.p_loss_weight);
+        }
+        if use_e {
+            total = total + e_loss.clone().mul_scalar(tc.e_loss_weight);
+        }
+        lp = Some(p_loss);
+        le = Some(e_loss);
+    }
+    if tc.reg_weight > 0.0
+        && let Some(r) = descriptor_regulariser(model)
+    {
+        total = total + r.mul_scalar(tc.reg_weight);
+    }
+    if let Some(aux) = ctx.aux.take() {
+        total = total + aux;
+    }
+    LossParts {
+        total,
+        flow,
+        p: lp,
+        e: le,
+        descriptors: desc.map(|(d, _)| (d.p, d.e)),
+    }
+}

@@ -1,0 +1,181 @@
+//! Loading a checkpoint and running closed-loop inference.
+//!
+//! ```no_run
+//! # use phaselora_policy::{policy::Policy, dataset::{Observation, RgbImage}};
+//! let device = burn::tensor::Device::flex();
+//! let mut policy = Policy::load("runs/ft/checkpoint", &device)?;
+//! policy.reset(0); // at every episode start: clears the router history, reseeds the noise
+//! # let obs = Observation { images: vec![], state: vec![], instruction: String::new() };
+//! let chunk = policy.infer(&obs)?; // H = 10 unnormalised 7-D actions
+//! // execute chunk.actions[..5]; infer() already pushed those 5 (normalised) into the history
+//! # Ok::<(), phaselora_policy::PolicyError>(())
+//! ```
+
+use crate::adapters::{AdapterCtx, Route};
+use crate::checkpoint;
+use crate::dataset::{NormStats, Observation, RgbImage, build_input};
+use crate::error::Result;
+use crate::model::{PolicyConfig, VlaModel};
+use crate::rng::SeededRng;
+use crate::router::ActionHistory;
+use crate::tokenizer::Tokenizer;
+use burn::tensor::Device;
+use std::path::Path;
+
+/// The output of one policy query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActionChunk {
+    /// `H` unnormalised actions `[dx, dy, dz, drx, dry, drz, gripper]`.
+    pub actions: Vec<[f32; 7]>,
+    /// Router descriptor P̂ (methods with descriptors).
+    pub p_hat: Option<f32>,
+    /// Router descriptor Ê.
+    pub e_hat: Option<f32>,
+}
+
+/// A loaded policy with its online router history.
+pub struct Policy {
+    /// Config.
+    pub cfg: PolicyConfig,
+    /// Network (inference device, no autodiff).
+    pub model: VlaModel,
+    /// Normalisation statistics.
+    pub norm: NormStats,
+    /// Tokenizer.
+    pub tokenizer: Tokenizer,
+    /// Online action history (normalised executed actions).
+    pub history: ActionHistory,
+    /// Steps of each chunk that are executed and pushed into the history (5).
+    pub execute_steps: usize,
+    rng: SeededRng,
+    device: Device,
+}
+
+impl Policy {
+    /// Loads a checkpoint folder (pretrained or fine-tuned).
+    pub fn load(dir: impl AsRef<Path>, device: &Device) -> Result<Self> {
+        let dir = dir.as_ref();
+        let (meta, norm, tokenizer) = checkpoint::load_meta(dir)?;
+        let cfg = meta.policy;
+        let model = VlaModel::new(&cfg, meta.init_seed, device).attach_adapters(
+            &cfg,
+            meta.init_seed,
+            device,
+        );
+        let model = checkpoint::load_params(model, dir)?;
+        Ok(Self::from_parts(cfg, model, norm, tokenizer, device))
+    }
+
+    /// Wraps an in-memory model (static adapters are merged into the weights, see [`crate::merge`]).
+    pub fn from_parts(
+        cfg: PolicyConfig,
+        model: VlaModel,
+        norm: NormStats,
+        tokenizer: Tokenizer,
+        device: &Device,
+    ) -> Self {
+        let model = crate::merge::merge_static(model);
+        let history = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
+        let execute_steps = cfg.router_chunk_prefix;
+        Self {
+            cfg,
+            model,
+            norm,
+            tokenizer,
+            history,
+            execute_steps,
+            rng: SeededRng::derived(0, "inference"),
+            device: device.clone(),
+        }
+    }
+
+    /// Starts an episode: clears the history and reseeds the sampling noise with `seed`.
+    pub fn reset(&mut self, seed: u64) {
+        self.history.reset();
+        self.rng = SeededRng::derived(seed, "inference");
+    }
+
+    /// Predicts an action chunk (10 Euler steps) and pushes the first `execute_steps` predicted
+    /// (normalised) actions into the online history, as the closed loop executes them.
+    pub fn infer(&mut self, obs: &Observation) -> Result<ActionChunk> {
+        let window = self.history.window();
+        let (chunk, normalised) = self.infer_with_history(obs, &window)?;
+        let n = self.execute_steps.min(normalised.len());
+        self.history.push_executed(&normalised[..n]);
+        Ok(chunk)
+    }
+
+    /// Predicts a chunk for an explicit normalised history window; returns the chunk and its
+    /// normalised actions. Does not touch the online history.
+    pub fn infer_with_history(
+        &mut self,
+        obs: &Observation,
+        history: &[[f32; 7]],
+    ) -> Result<(ActionChunk, Vec<[f32; 7]>)> {
+        let mut state = obs.state.clone();
+        self.norm.state.normalise(&mut state);
+        let images: &[(String, RgbImage)] = &obs.images;
+        let input = build_input(
+            &self.cfg,
+            &self.tokenizer,
+            &[(images, &state, &obs.instruction)],
+            &[history.to_vec()],
+            None,
+            &self.device,
+        )?;
+        let mut ctx = AdapterCtx::plain(true);
+        let cache = self.model.encode_prefix(&input, &mut ctx);
+        let desc =
+            crate::train::descriptors(&self.model, &self.cfg, &cache, &input, &mut self.rng, false);
+        let mut p_hat = None;
+        let mut e_hat = None;
+        if let (Some((d, _)), Some(a)) = (&desc, &self.cfg.adapter) {
+            p_hat = crate::model_io::host_vec(d.p.clone()).first().copied();
+            e_hat = crate::model_io::host_vec(d.e.clone()).first().copied();
+            ctx.route = Some(Route::new(
+                a.kind,
+                d.p.clone(),
+                d.e.clone(),
+                a.reference_route_modes,
+            ));
+        }
+        let noise = crate::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
+        // One descriptor pair per chunk: merge the descriptor-dependent adapters once, then run
+        // the Euler steps on the merged weights.
+        let merged = ctx
+            .route
+            .as_ref()
+            .map(|r| crate::merge::merge_route(&self.model, r));
+        let x = merged.as_ref().unwrap_or(&self.model).sample(
+            &cache,
+            noise,
+            self.cfg.euler_steps,
+            &mut ctx,
+        );
+        let v = crate::model_io::host_vec(x);
+        let normalised: Vec<[f32; 7]> = v
+            .chunks_exact(7)
+            .map(|c| {
+                let mut a = [0.0; 7];
+                a.copy_from_slice(c);
+                a
+            })
+            .collect();
+        let actions = normalised
+            .iter()
+            .map(|a| {
+                let mut a = *a;
+                self.norm.action.unnormalise(&mut a);
+                a
+            })
+            .collect();
+        Ok((
+            ActionChunk {
+                actions,
+                p_hat,
+                e_hat,
+            },
+            normalised,
+        ))
+    }
+}

@@ -1,0 +1,246 @@
+//! Training tests on the `tiny` preset and synthetic data: trainable set and router gradients,
+//! flow matching learns, checkpoints round-trip bitwise and resume equals uninterrupted training.
+
+mod common;
+use burn::module::Module;
+use burn::tensor::Device;
+use common::*;
+use phaselora_policy::adapters::AdapterKind;
+use phaselora_policy::dataset::Observation;
+use phaselora_policy::model::VlaModel;
+use phaselora_policy::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
+use phaselora_policy::optim::collect_grads;
+use phaselora_policy::policy::Policy;
+use phaselora_policy::rng::SeededRng;
+use phaselora_policy::train::{Trainer, compute_loss};
+
+#[test]
+fn only_trainable_parameters_change_and_router_gets_both_gradients() {
+    let (_d, set) = synth("grads", 4, 12);
+    let dev = Device::flex().autodiff();
+    let cfg = with_adapter(&tiny(&set), AdapterKind::Phaselora);
+    let base = VlaModel::new(&tiny(&set), 1, &dev);
+    let mut trainer = Trainer::finetune(base, cfg.clone(), tc(3, 1e-3), &dev).unwrap();
+    let before = param_data(&trainer.model);
+    trainer.train_step(&set).unwrap();
+    let after = param_data(&trainer.model);
+    let mut changed_trainable = 0;
+    for (p, d) in &before {
+        let same = d.as_bytes() == after[p].as_bytes();
+        if !is_adapter_path(p) {
+            assert!(same, "frozen parameter {p} changed");
+        } else if !same {
+            changed_trainable += 1;
+        }
+    }
+    assert!(changed_trainable > 0, "no trainable parameter changed");
+    assert!(
+        before.keys().any(|p| p.contains("lora_bp"))
+            && before.keys().any(|p| p.starts_with("router."))
+    );
+
+    // Router gradients from the policy loss alone and from the supervision alone. B_* and the
+    // adaRMS modulation are made non-zero first, as after pretraining/fine-tuning: at init B = 0
+    // and the zero-init adaRMS gates close every expert residual branch, so the flow loss cannot
+    // reach the router yet (as in the public code).
+    let model = trainer
+        .model
+        .clone()
+        .map(&mut PathMapper::new(Randomise(SeededRng::new(4))));
+    let idx: Vec<(usize, usize)> = (0..6).map(|i| set.index[i * 5]).collect();
+    let batch = set.batch(&cfg, &idx, None, &dev).unwrap();
+    let router_grad_norm = |flow_only: bool| {
+        let mut tcfg = tc(1, 1e-3);
+        if flow_only {
+            tcfg.p_loss_weight = 0.0;
+            tcfg.e_loss_weight = 0.0;
+            tcfg.reg_weight = 0.0;
+        }
+        let parts = compute_loss(&model, &cfg, &tcfg, &batch, &mut SeededRng::new(2));
+        let loss = if flow_only {
+            parts.total
+        } else {
+            parts.p.unwrap().mul_scalar(0.5) + parts.e.unwrap().mul_scalar(0.2)
+        };
+        let g = collect_grads(&model, &loss.backward());
+        g.iter()
+            .filter(|(p, _)| p.starts_with("router."))
+            .map(|(_, t)| host_vec(t.clone().abs().sum())[0])
+            .sum::<f32>()
+    };
+    let from_flow = router_grad_norm(true);
+    let from_sup = router_grad_norm(false);
+    assert!(from_flow > 0.0, "router got no gradient from the flow loss");
+    assert!(
+        from_sup > 0.0,
+        "router got no gradient from its supervision"
+    );
+}
+
+#[test]
+fn flow_matching_learns_a_synthetic_task() {
+    let (_d, set) = synth("flow", 12, 24);
+    let dev = Device::flex().autodiff();
+    let cfg = tiny(&set);
+    let mut train = tc(400, 2e-3);
+    train.augment = false;
+    train.batch_size = 16;
+    train.warmup = 20;
+    let mut trainer = Trainer::pretrain(cfg.clone(), train, &dev).unwrap();
+    let idx: Vec<(usize, usize)> = (0..64)
+        .map(|i| set.index[(i * 37) % set.index.len()])
+        .collect();
+    let eval = set.batch(&cfg, &idx, None, &dev).unwrap();
+    let tcfg = trainer.train.clone();
+    let eval_loss = |m: &VlaModel| {
+        host_vec(compute_loss(m, &cfg, &tcfg, &eval, &mut SeededRng::new(11)).flow)[0]
+    };
+    let l0 = eval_loss(&trainer.model);
+    while trainer.step < trainer.train.steps {
+        trainer.train_step(&set).unwrap();
+    }
+    let l1 = eval_loss(&trainer.model);
+    let drop = 1.0 - l1 / l0;
+    println!(
+        "flow-matching eval loss {l0:.4} -> {l1:.4} (drop {:.1}%)",
+        drop * 100.0
+    );
+    assert!(
+        drop >= 0.9,
+        "loss fell only {:.1}% ({l0} -> {l1})",
+        drop * 100.0
+    );
+
+    // Sampled chunks (10 Euler steps from seeded noise) match the targets.
+    let plain = Device::flex();
+    let dir = tmpdir("flow_ckpt");
+    trainer
+        .save(&dir.join("ck"), &set.norm, &set.tokenizer)
+        .unwrap();
+    let mut policy = Policy::load(dir.join("ck"), &plain).unwrap();
+    let mut err = 0.0;
+    let mut n = 0;
+    for &(ep, t) in idx.iter().take(16) {
+        let s = set.dataset.read_step(ep, t).unwrap();
+        let obs = Observation {
+            images: s.images,
+            state: s.state,
+            instruction: set.dataset.episodes[ep].header.meta.instruction.clone(),
+        };
+        policy.reset(ep as u64);
+        let chunk = policy.infer(&obs).unwrap();
+        let sig = set.dataset.read_signals(ep).unwrap();
+        for (k, a) in chunk.actions.iter().enumerate() {
+            let target = sig.actions[(t + k).min(sig.actions.len() - 1)];
+            for j in [0, 1, 6] {
+                let mut p = *a;
+                let mut q = target;
+                set.norm.action.normalise(&mut p);
+                set.norm.action.normalise(&mut q);
+                err += (p[j] - q[j]).abs();
+                n += 1;
+            }
+        }
+    }
+    let mae = err / n as f32;
+    println!("sampled-chunk MAE (normalised units, dims x, y, gripper) = {mae:.4}");
+    assert!(mae < 0.2, "sampled chunks deviate: MAE {mae}");
+}
+
+#[test]
+fn checkpoint_roundtrip_is_bitwise_and_resume_equals_uninterrupted() {
+    let (_d, set) = synth("resume", 4, 12);
+    let dev = Device::flex().autodiff();
+    let base_cfg = tiny(&set);
+    let cfg = with_adapter(&base_cfg, AdapterKind::Phaselora);
+    let fresh = || {
+        Trainer::finetune(
+            VlaModel::new(&base_cfg, 3, &dev),
+            cfg.clone(),
+            tc(6, 1e-3),
+            &dev,
+        )
+        .unwrap()
+    };
+    let mut straight = fresh();
+    for _ in 0..6 {
+        straight.train_step(&set).unwrap();
+    }
+    let dir = tmpdir("resume_ckpt");
+    let mut first = fresh();
+    for _ in 0..3 {
+        first.train_step(&set).unwrap();
+    }
+    first
+        .save(&dir.join("ck"), &set.norm, &set.tokenizer)
+        .unwrap();
+    // Roundtrip: loaded parameters equal the saved ones bit for bit.
+    let saved = param_data(&first.model);
+    let mut resumed = Trainer::resume(&dir.join("ck"), &dev).unwrap();
+    let loaded = param_data(&resumed.model);
+    assert_eq!(saved.len(), loaded.len());
+    for (p, d) in &saved {
+        assert_eq!(
+            d.as_bytes(),
+            loaded[p].as_bytes(),
+            "tensor {p} differs after load"
+        );
+    }
+    for _ in 0..3 {
+        resumed.train_step(&set).unwrap();
+    }
+    let a = param_data(&straight.model);
+    let b = param_data(&resumed.model);
+    for (p, d) in &a {
+        assert_eq!(
+            d.as_bytes(),
+            b[p].as_bytes(),
+            "tensor {p}: resumed run differs from the uninterrupted one"
+        );
+    }
+    assert_eq!(straight.rng.state(), resumed.rng.state());
+
+    // Corrupt, truncated and mismatched checkpoints give errors naming the tensor.
+    let ck = dir.join("ck");
+    let adapter = ck.join("adapter.safetensors");
+    let bytes = std::fs::read(&adapter).unwrap();
+    std::fs::write(&adapter, &bytes[..bytes.len() - 100]).unwrap();
+    let err = Policy::load(&ck, &Device::flex())
+        .err()
+        .expect("truncated file must fail")
+        .to_string();
+    assert!(
+        err.contains("adapter.safetensors") && err.contains("tensor `"),
+        "{err}"
+    );
+    std::fs::write(&adapter, b"not a safetensors file").unwrap();
+    let err = Policy::load(&ck, &Device::flex())
+        .err()
+        .expect("corrupt file must fail")
+        .to_string();
+    assert!(err.contains("corrupt"), "{err}");
+    // Mismatch: the same files under a config with a different expert rank.
+    std::fs::write(&adapter, &bytes).unwrap();
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("checkpoint.json")).unwrap())
+            .unwrap();
+    meta["policy"]["adapter"]["expert_rank"] = serde_json::json!(5);
+    std::fs::write(ck.join("checkpoint.json"), meta.to_string()).unwrap();
+    let err = Policy::load(&ck, &Device::flex())
+        .err()
+        .expect("mismatch must fail")
+        .to_string();
+    assert!(err.contains("lora_a") && err.contains("shape"), "{err}");
+    // A tokenizer that does not fit the config is rejected at load, naming the file.
+    meta["policy"]["adapter"]["expert_rank"] = serde_json::json!(4);
+    std::fs::write(ck.join("checkpoint.json"), meta.to_string()).unwrap();
+    let mut tok: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ck.join("tokenizer.json")).unwrap()).unwrap();
+    tok["max_len"] = serde_json::json!(3);
+    std::fs::write(ck.join("tokenizer.json"), tok.to_string()).unwrap();
+    let err = Policy::load(&ck, &Device::flex())
+        .err()
+        .expect("tokenizer mismatch must fail")
+        .to_string();
+    assert!(err.contains("tokenizer.json"), "{err}");
+}

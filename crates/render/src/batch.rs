@@ -1,0 +1,359 @@
+//! One batch: every camera of every world of a call, drawn and read back with one queue
+//! submission and one wait.
+
+use crate::camera::CameraView;
+use crate::error::RenderError;
+use crate::gpu::{CAMERA_UNIFORM_SIZE, Gpu, WORLD_VERTEX_SIZE, block_on};
+use crate::mesh::{Mesh, fingerprint, tessellate};
+use crate::target::Target;
+use bytemuck::{Pod, Zeroable};
+use phaselora_sim::rapier3d::glamx::{Mat4, Vec3};
+use phaselora_sim::rapier3d::parry::shape::{Cuboid, Shape};
+use phaselora_sim::scene::CameraSpec;
+use phaselora_sim::{RgbImage, World};
+use std::collections::HashMap;
+use std::ops::Range;
+use std::sync::Arc;
+
+/// Clear colour: the far background (linear RGB, as written).
+pub const BACKGROUND: [f32; 3] = [0.30, 0.33, 0.37];
+/// Colour of the floor the renderer adds at z = 0 (the simulator has no floor collider).
+pub const FLOOR_COLOR: [f32; 3] = [0.42, 0.40, 0.38];
+const FLOOR_HALF_EXTENT: f32 = 6.0;
+
+/// One vertex in world space, as the shader reads it (matches `WORLD_VERTEX_SIZE`).
+///
+/// Shapes are moved into the world on the CPU so that each camera is one draw call: with a
+/// software rasteriser the cost of a draw call dominates at 128 x 128 (about 30 us each on
+/// lavapipe, against a few microseconds to transform a shape's vertices).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct WorldVertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    /// Linear RGBA, 8 bits per channel (the simulator stores colours with 8 bits).
+    color: [u8; 4],
+}
+
+/// Per-camera uniform block (matches `CAMERA_UNIFORM_SIZE` and the shader's `Camera`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct CameraUniform {
+    view_proj: [[f32; 4]; 4],
+}
+
+/// A growable GPU buffer.
+struct GpuVec {
+    buffer: Option<wgpu::Buffer>,
+    usage: wgpu::BufferUsages,
+    label: &'static str,
+}
+
+impl GpuVec {
+    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        Self {
+            buffer: None,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            label,
+        }
+    }
+    /// Uploads `bytes`; returns true when the buffer was reallocated.
+    fn upload(&mut self, gpu: &Gpu, bytes: &[u8]) -> bool {
+        let need = (bytes.len() as u64).max(256);
+        let grown = self.buffer.as_ref().is_none_or(|b| b.size() < need);
+        if grown {
+            self.buffer = Some(gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(self.label),
+                size: need.next_power_of_two(),
+                usage: self.usage,
+                mapped_at_creation: false,
+            }));
+        }
+        gpu.queue
+            .write_buffer(self.buffer.as_ref().expect("allocated"), 0, bytes);
+        grown
+    }
+}
+
+/// Everything that outlives a batch: the mesh cache and the GPU buffers and targets.
+pub(crate) struct RenderState {
+    /// Tessellated leaf shapes by geometry fingerprint, in the shape's own frame.
+    meshes: HashMap<u64, Arc<Mesh>>,
+    /// This batch's world-space vertices, all worlds one after another.
+    vertices: Vec<WorldVertex>,
+    /// This batch's triangles (indices into `vertices`).
+    indices: Vec<u32>,
+    vertex_buffer: GpuVec,
+    index_buffer: GpuVec,
+    uniform_buffer: GpuVec,
+    bind_group: Option<wgpu::BindGroup>,
+    targets: HashMap<(u32, u32), Target>,
+    floor: Arc<Mesh>,
+}
+
+struct CameraJob {
+    world: usize,
+    name: String,
+    size: (u32, u32),
+    layer: u32,
+    /// The world's range of `indices`.
+    triangles: Range<u32>,
+}
+
+impl RenderState {
+    pub fn new() -> Self {
+        let mut state = Self {
+            meshes: HashMap::new(),
+            vertices: Vec::new(),
+            indices: Vec::new(),
+            vertex_buffer: GpuVec::new("world vertices", wgpu::BufferUsages::VERTEX),
+            index_buffer: GpuVec::new("world triangles", wgpu::BufferUsages::INDEX),
+            uniform_buffer: GpuVec::new("camera uniforms", wgpu::BufferUsages::UNIFORM),
+            bind_group: None,
+            targets: HashMap::new(),
+            floor: Arc::new(Mesh::default()),
+        };
+        let floor = Cuboid::new(Vec3::new(FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, 0.005));
+        state.floor = state.mesh(&floor);
+        state
+    }
+
+    fn mesh(&mut self, shape: &dyn Shape) -> Arc<Mesh> {
+        let key = fingerprint(shape);
+        self.meshes
+            .entry(key)
+            .or_insert_with(|| Arc::new(tessellate(shape).unwrap_or_default()))
+            .clone()
+    }
+
+    /// Appends the world-space triangles of `shape` (compounds walked part by part).
+    fn push_shape(&mut self, shape: &dyn Shape, model: Mat4, color: [f32; 3]) {
+        if let Some(compound) = shape.as_compound() {
+            for (pose, part) in compound.shapes() {
+                self.push_shape(part.as_ref(), model * pose.to_mat4(), color);
+            }
+            return;
+        }
+        let mesh = self.mesh(shape);
+        push_mesh(&mut self.vertices, &mut self.indices, &mesh, model, color);
+    }
+
+    /// Renders every camera of `jobs` (a world and the cameras to render in it) in one queue
+    /// submission. Returns, per world, its images in camera order.
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        jobs: &[(&World, &[CameraSpec])],
+    ) -> Result<Vec<Vec<(String, RgbImage)>>, RenderError> {
+        self.vertices.clear();
+        self.indices.clear();
+        let mut uniforms: Vec<u8> = Vec::new();
+        let mut cameras: Vec<CameraJob> = Vec::new();
+        let mut layers: HashMap<(u32, u32), u32> = HashMap::new();
+        for (w, (world, specs)) in jobs.iter().enumerate() {
+            let first = self.indices.len() as u32;
+            // Nearest things first (the robot and objects come last in the world's list, the
+            // table first, the floor is last of all) so that the depth test rejects hidden
+            // fragments before they are shaded.
+            let shapes = world.visual_shapes();
+            for s in shapes.iter().rev() {
+                self.push_shape(s.shape, s.pose.to_mat4(), s.color);
+            }
+            let floor = Mat4::from_translation(Vec3::new(0.0, 0.0, -0.005));
+            let floor_mesh = self.floor.clone();
+            push_mesh(
+                &mut self.vertices,
+                &mut self.indices,
+                &floor_mesh,
+                floor,
+                FLOOR_COLOR,
+            );
+            let range = first..self.indices.len() as u32;
+            for spec in specs.iter() {
+                let view = CameraView::from_spec(spec, world)?;
+                let size = (view.width, view.height);
+                let layer = layers.entry(size).or_insert(0);
+                let block = CameraUniform {
+                    view_proj: view.view_projection().to_cols_array_2d(),
+                };
+                uniforms.resize(cameras.len() * gpu.uniform_stride as usize, 0);
+                uniforms.extend_from_slice(bytemuck::bytes_of(&block));
+                cameras.push(CameraJob {
+                    world: w,
+                    name: view.name,
+                    size,
+                    layer: *layer,
+                    triangles: range.clone(),
+                });
+                *layer += 1;
+            }
+        }
+        let mut out: Vec<Vec<(String, RgbImage)>> = jobs.iter().map(|_| Vec::new()).collect();
+        if cameras.is_empty() {
+            return Ok(out);
+        }
+        debug_assert_eq!(
+            std::mem::size_of::<CameraUniform>() as u64,
+            CAMERA_UNIFORM_SIZE
+        );
+        debug_assert_eq!(std::mem::size_of::<WorldVertex>() as u64, WORLD_VERTEX_SIZE);
+        for (&(w, h), &n) in &layers {
+            if n > gpu.max_layers {
+                return Err(RenderError::Gpu(format!(
+                    "{n} cameras of {w} x {h} in one batch exceed the device's {} layers; \
+                     render fewer worlds per call",
+                    gpu.max_layers
+                )));
+            }
+            let fits = self.targets.get(&(w, h)).is_some_and(|t| t.capacity >= n);
+            if !fits {
+                let cap = n.next_power_of_two().min(gpu.max_layers);
+                self.targets
+                    .insert((w, h), Target::new(&gpu.device, w, h, cap));
+            }
+        }
+
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.vertex_buffer
+            .upload(gpu, bytemuck::cast_slice(&self.vertices));
+        self.index_buffer
+            .upload(gpu, bytemuck::cast_slice(&self.indices));
+        let regrown = self.uniform_buffer.upload(gpu, &uniforms);
+        if regrown || self.bind_group.is_none() {
+            self.bind_group = Some(self.bind_group(gpu));
+        }
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cameras"),
+            });
+        let vb = self.vertex_buffer.buffer.as_ref().expect("uploaded");
+        let ib = self.index_buffer.buffer.as_ref().expect("uploaded");
+        let bg = self.bind_group.as_ref().expect("created");
+        for (slot, cam) in cameras.iter().enumerate() {
+            let target = &self.targets[&cam.size];
+            let [r, g, b] = BACKGROUND.map(f64::from);
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("camera"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target.layer_views[cam.layer as usize],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &target.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&gpu.pipeline);
+            let offset = (slot as u64 * gpu.uniform_stride) as u32;
+            pass.set_bind_group(0, bg, &[offset]);
+            pass.set_vertex_buffer(0, vb.slice(..));
+            pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(cam.triangles.clone(), 0, 0..1);
+        }
+        for (size, &n) in &layers {
+            self.targets[size].copy_out(&mut encoder, n);
+        }
+        gpu.queue.submit([encoder.finish()]);
+
+        let (tx, rx) = std::sync::mpsc::channel();
+        for (&size, &n) in &layers {
+            let t = &self.targets[&size];
+            let tx = tx.clone();
+            t.readback.slice(..t.layer_bytes() * n as u64).map_async(
+                wgpu::MapMode::Read,
+                move |r| {
+                    let _ = tx.send((size, r));
+                },
+            );
+        }
+        drop(tx);
+        let polled = gpu.device.poll(wgpu::PollType::wait_indefinitely());
+        let (mapped, failed): (Vec<_>, Vec<_>) = rx.iter().partition(|(_, r)| r.is_ok());
+        let result = (|| {
+            polled.map_err(|e| RenderError::Gpu(e.to_string()))?;
+            if let Some((_, Err(e))) = failed.first() {
+                return Err(RenderError::Gpu(format!("mapping the images: {e}")));
+            }
+            if let Some(e) = block_on(scope.pop()) {
+                return Err(RenderError::Gpu(e.to_string()));
+            }
+            let views = mapped
+                .iter()
+                .map(|&(size, _)| {
+                    let t = &self.targets[&size];
+                    let view = t
+                        .readback
+                        .slice(..t.layer_bytes() * layers[&size] as u64)
+                        .get_mapped_range()
+                        .map_err(|e| RenderError::Gpu(format!("reading the images: {e}")))?;
+                    Ok((size, view))
+                })
+                .collect::<Result<HashMap<(u32, u32), wgpu::BufferView>, RenderError>>()?;
+            for cam in cameras {
+                let t = &self.targets[&cam.size];
+                let data = t.rgb_of_layer(&views[&cam.size], cam.layer);
+                out[cam.world].push((
+                    cam.name,
+                    RgbImage {
+                        width: t.width,
+                        height: t.height,
+                        data,
+                    },
+                ));
+            }
+            Ok(out)
+        })();
+        // Unmap whatever was mapped, also after an error, so that the next batch can map again.
+        for (size, _) in &mapped {
+            self.targets[size].readback.unmap();
+        }
+        result
+    }
+
+    fn bind_group(&self, gpu: &Gpu) -> wgpu::BindGroup {
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &gpu.camera_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: self.uniform_buffer.buffer.as_ref().expect("uploaded"),
+                    offset: 0,
+                    size: wgpu::BufferSize::new(CAMERA_UNIFORM_SIZE),
+                }),
+            }],
+        })
+    }
+}
+
+/// Appends `mesh` moved by the rigid transform `model`, in `color`.
+fn push_mesh(
+    vertices: &mut Vec<WorldVertex>,
+    indices: &mut Vec<u32>,
+    mesh: &Mesh,
+    model: Mat4,
+    color: [f32; 3],
+) {
+    let c = color.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8);
+    let color = [c[0], c[1], c[2], 255];
+    let base = vertices.len() as u32;
+    vertices.extend(mesh.vertices.iter().map(|v| WorldVertex {
+        position: model.transform_point3(Vec3::from(v.position)).into(),
+        normal: model.transform_vector3(Vec3::from(v.normal)).into(),
+        color,
+    }));
+    indices.extend(mesh.indices.iter().map(|i| base + i));
+}

@@ -1,0 +1,126 @@
+//! Writes one PNG per camera of a scene at a given seed, optionally after some steps of the
+//! scripted pick-and-place expert (to show the wrist camera above the object).
+//!
+//! `cargo run --release -p phaselora-render --bin render -- --scene scenes/libero_spatial_0.toml --seed 0 --out docs/images`
+
+use clap::{Parser, ValueEnum};
+use phaselora_gym::Env;
+use phaselora_render::{GpuOptions, Renderer, write_png};
+use phaselora_sim::TabletopEnv;
+use phaselora_sim::scripted::{Phase, PickPlace};
+use std::path::PathBuf;
+
+/// Phases of the scripted expert that `--until` can stop at.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum UntilPhase {
+    Descend,
+    Close,
+    Lift,
+    Carry,
+    Lower,
+    Release,
+    Retreat,
+}
+
+impl UntilPhase {
+    fn phase(self) -> Phase {
+        match self {
+            Self::Descend => Phase::Descend,
+            Self::Close => Phase::Close,
+            Self::Lift => Phase::Lift,
+            Self::Carry => Phase::Carry,
+            Self::Lower => Phase::Lower,
+            Self::Release => Phase::Release,
+            Self::Retreat => Phase::Retreat,
+        }
+    }
+}
+
+/// Render every camera of a scene to PNG files `<out>/<prefix>_<camera>.png`.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Scene file (TOML).
+    #[arg(long)]
+    scene: PathBuf,
+    /// Reset seed (object placement).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = ".")]
+    out: PathBuf,
+    /// File name prefix; defaults to the scene's name.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Control steps of the scripted pick-and-place expert to run before rendering.
+    #[arg(long, default_value_t = 0)]
+    steps: u32,
+    /// Keep stepping the expert until it enters this phase (at most 400 steps), then render.
+    #[arg(long, value_enum)]
+    until: Option<UntilPhase>,
+    /// Render only these cameras (repeatable); all of the scene's cameras by default.
+    #[arg(long = "camera")]
+    cameras: Vec<String>,
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("render: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
+    let mut env = TabletopEnv::from_file(&args.scene)?;
+    let (mut obs, _) = env.reset(Some(args.seed), None)?;
+    let mut expert = PickPlace::for_scene(&env.scene().spec);
+    let mut taken = 0u32;
+    let stop = |expert: &Option<PickPlace>, taken: u32| match (args.until, expert) {
+        (Some(p), Some(x)) => x.phase() == p.phase() || taken >= 400,
+        _ => taken >= args.steps,
+    };
+    while !stop(&expert, taken) {
+        let action = match expert.as_mut() {
+            Some(x) => x.act(&obs),
+            None => [0.0; 7],
+        };
+        obs = env.step(&action)?.obs;
+        taken += 1;
+    }
+    let renderer = Renderer::new(&GpuOptions::default())?;
+    let world = env.world().ok_or("the env has no world after reset")?;
+    let declared = &env.scene().spec.cameras;
+    if declared.is_empty() {
+        return Err(format!("{} declares no [[cameras]]", args.scene.display()).into());
+    }
+    if let Some(unknown) = args
+        .cameras
+        .iter()
+        .find(|n| !declared.iter().any(|c| &c.name == *n))
+    {
+        let names: Vec<&str> = declared.iter().map(|c| c.name.as_str()).collect();
+        return Err(format!("no camera {unknown:?} in the scene (it has {names:?})").into());
+    }
+    let cameras: Vec<_> = declared
+        .iter()
+        .filter(|c| args.cameras.is_empty() || args.cameras.contains(&c.name))
+        .cloned()
+        .collect();
+    std::fs::create_dir_all(&args.out)?;
+    let prefix = args
+        .prefix
+        .clone()
+        .unwrap_or_else(|| env.scene().spec.name.clone());
+    for (name, image) in renderer.render_cameras(world, &cameras)? {
+        let path = args.out.join(format!("{prefix}_{name}.png"));
+        write_png(&path, &image)?;
+        println!(
+            "{} ({} x {}, after {taken} steps, {})",
+            path.display(),
+            image.width,
+            image.height,
+            renderer.gpu().adapter_description()
+        );
+    }
+    Ok(())
+}

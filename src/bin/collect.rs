@@ -1,0 +1,102 @@
+//! Collects scripted pick-and-place demonstrations from one or more scenes into an episode
+//! dataset (`phaselora-policy`'s format v1) for pretraining and fine-tuning.
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use phaselora::demo::{record_episode, to_policy_images};
+use phaselora_policy::dataset::{EpisodeMeta, EpisodeWriter};
+use std::path::PathBuf;
+
+/// Record scripted demonstrations as a training dataset.
+///
+/// For every scene, runs `--episodes` seeded episodes (seed `seed + episode`) of the scripted
+/// expert and writes each as one crash-safe episode folder under `--out`. The state is
+/// openpi's 8-D LIBERO state (grasp-site position, axis-angle, finger positions), the action the
+/// expert's 7-D OSC_POSE delta action, and the images those of the scene's cameras (only with
+/// `--images`, which needs a Vulkan driver).
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None)]
+struct Args {
+    /// Scene files (repeat for a multi-task dataset).
+    #[arg(long = "scene", default_value = "scenes/libero_spatial_0.toml")]
+    scenes: Vec<PathBuf>,
+    /// Episodes per scene.
+    #[arg(long, default_value_t = 20)]
+    episodes: u32,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 1000)]
+    seed: u64,
+    /// Output dataset folder (created if missing; episodes are appended).
+    #[arg(long)]
+    out: PathBuf,
+    /// Keep failed episodes too (marked `success = false`).
+    #[arg(long)]
+    keep_failures: bool,
+    /// Render the scene's cameras into the episodes.
+    #[arg(long)]
+    images: bool,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let mut renderer = if args.images {
+        Some(phaselora::demo::renderer()?)
+    } else {
+        None
+    };
+    let (mut kept, mut total, mut steps) = (0u32, 0u32, 0usize);
+    for scene_path in &args.scenes {
+        let mut env = phaselora_sim::make(scene_path)
+            .with_context(|| format!("loading {}", scene_path.display()))?;
+        if let Some(r) = renderer.as_mut() {
+            env.inner_mut().set_renderer(r.boxed());
+        }
+        let scene = env.inner().scene().clone();
+        for ep in 0..args.episodes {
+            let seed = args.seed + ep as u64;
+            let demo = record_episode(&mut env, seed)?;
+            total += 1;
+            if !demo.success && !args.keep_failures {
+                eprintln!(
+                    "{} seed {seed}: expert failed, episode dropped",
+                    scene.spec.name
+                );
+                continue;
+            }
+            let meta = EpisodeMeta {
+                instruction: scene.spec.instruction.clone(),
+                task_id: scene.spec.name.clone(),
+                suite: scene.spec.suite.clone(),
+            };
+            let mut w = EpisodeWriter::create(&args.out, meta)?;
+            steps += demo.steps.len();
+            for s in demo.steps {
+                w.push_step(phaselora_policy::dataset::StepRecord {
+                    images: to_policy_images(s.images),
+                    state: s.state,
+                    action: s.action,
+                    gripper: s.action[6],
+                })?;
+            }
+            let dir = w.finish(demo.success)?;
+            kept += 1;
+            println!(
+                "{} seed {seed}: {} steps, success {} -> {}",
+                scene.spec.name,
+                demo.len,
+                demo.success,
+                dir.display()
+            );
+        }
+    }
+    println!(
+        "wrote {kept} of {total} episodes ({steps} steps) to {}",
+        args.out.display()
+    );
+    Ok(())
+}
