@@ -1,8 +1,10 @@
 //! Scene files: format, loading with located errors, and validation.
 
+mod checks;
 mod format;
 mod validate;
-pub use validate::inscribed_radius as validate_inscribed_radius;
+mod validate_goal;
+pub use checks::inscribed_radius as validate_inscribed_radius;
 
 pub use format::*;
 

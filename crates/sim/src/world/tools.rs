@@ -1,0 +1,155 @@
+//! Read-outs and interventions on a world: teleporting objects, pushing articulations,
+//! drawable shapes, frame poses, the state hash and controller diagnostics.
+
+use super::World;
+use crate::robot::CAMERA_MOUNT;
+use crate::visual::{VisualShape, collider_color};
+use rapier3d::prelude::*;
+
+impl World {
+    /// Teleports an object (pose of its bottom centre, world frame) and zeroes its velocity,
+    /// as LIBERO's `set_init_state` does. Returns false for an unknown name.
+    pub fn set_object_pose(&mut self, name: &str, pose: Pose) -> bool {
+        let Some(o) = self.objects.iter().find(|o| o.name == name) else {
+            return false;
+        };
+        let Some(b) = self.phys.bodies.get_mut(o.body) else {
+            return false;
+        };
+        b.set_position(pose, true);
+        b.set_linvel(Vector::ZERO, true);
+        b.set_angvel(Vector::ZERO, true);
+        true
+    }
+
+    /// Pushes an articulated fixture's moving part for `substeps` physics steps (the arm keeps
+    /// its goal): a force (N) along the drawer's opening direction, or a torque (N m) about the
+    /// knob's axis. Returns false when the fixture has no articulation.
+    pub fn push_articulation(&mut self, fixture: &str, effort: f32, substeps: usize) -> bool {
+        let Some(f) = self.fixtures.iter().find(|f| f.name == fixture) else {
+            return false;
+        };
+        let Some(a) = f.articulation.clone() else {
+            return false;
+        };
+        let axis = self.phys.bodies[f.housing].rotation() * a.axis;
+        let (force, torque) = if a.revolute {
+            (Vector::ZERO, axis * effort)
+        } else {
+            (axis * effort, Vector::ZERO)
+        };
+        self.external_wrench = Some((a.body, force, torque));
+        self.hold(substeps);
+        self.external_wrench = None;
+        true
+    }
+
+    /// Every collider as a drawable shape, in a stable order.
+    pub fn visual_shapes(&self) -> Vec<VisualShape<'_>> {
+        self.phys
+            .colliders
+            .iter()
+            .map(|(h, c)| VisualShape {
+                shape: c.shape(),
+                pose: *c.position(),
+                color: collider_color(c),
+                id: h.into_raw_parts().0,
+            })
+            .collect()
+    }
+
+    /// World pose of a named robot frame (e.g. `camera_mount`, `grasp_site`).
+    pub fn robot_frame_pose(&self, name: &str) -> Option<Pose> {
+        let f = self.robot.loaded.frame(name)?;
+        Some(*self.phys.bodies[f.body].position() * f.local)
+    }
+
+    /// The wrist-camera mount's world pose, if the robot has one.
+    pub fn camera_mount_pose(&self) -> Option<Pose> {
+        self.robot_frame_pose(CAMERA_MOUNT)
+    }
+
+    /// A 64-bit hash of the complete dynamic state (every body's pose and velocity bits and the
+    /// controllers' state): equal hashes mean bitwise-equal simulations.
+    pub fn state_hash(&self) -> u64 {
+        let mut h = Fnv::default();
+        for (_, b) in self.phys.bodies.iter() {
+            let p = b.position();
+            for v in [
+                p.translation.x,
+                p.translation.y,
+                p.translation.z,
+                p.rotation.x,
+                p.rotation.y,
+                p.rotation.z,
+                p.rotation.w,
+            ] {
+                h.write(v.to_bits() as u64);
+            }
+            for v in [
+                b.linvel().x,
+                b.linvel().y,
+                b.linvel().z,
+                b.angvel().x,
+                b.angvel().y,
+                b.angvel().z,
+            ] {
+                h.write(v.to_bits() as u64);
+            }
+        }
+        h.write(self.gripper.command().to_bits() as u64);
+        h.write(self.time.to_bits());
+        h.0
+    }
+}
+
+#[derive(Debug)]
+struct Fnv(u64);
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+impl Fnv {
+    fn write(&mut self, v: u64) {
+        for b in v.to_le_bytes() {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+impl World {
+    /// Human-readable dump of the controller's inputs (for debugging tools).
+    pub fn debug_dynamics(&self) -> String {
+        let d = self.dynamics();
+        format!(
+            "site {:?}\nrot {}\nJ {}\nM {}\ng {}",
+            d.site_pos.as_slice(),
+            d.site_rot,
+            d.jacobian,
+            d.mass,
+            d.gravity
+        )
+    }
+}
+
+impl World {
+    /// The controller's joint-space mass matrix next to Rapier's own augmented mass matrix
+    /// (inverted from its LU factors), arm joints only, for consistency checks.
+    pub fn mass_matrix_check(&self) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        let d = self.dynamics();
+        let mb = self.robot.multibody(&self.phys.multibody_joints);
+        let n = mb.ndofs();
+        let mut inv = nalgebra::DMatrix::<f32>::identity(n, n);
+        mb.inv_augmented_mass().solve_mut(&mut inv);
+        let full = inv
+            .try_inverse()
+            .unwrap_or_else(|| nalgebra::DMatrix::zeros(n, n));
+        let dofs = &self.robot.arm_dofs;
+        let rapier = nalgebra::DMatrix::from_fn(dofs.len(), dofs.len(), |r, c| {
+            full[(dofs[r], dofs[c])] as f64
+        });
+        (d.mass, rapier)
+    }
+}
