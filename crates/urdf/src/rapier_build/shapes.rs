@@ -1,0 +1,112 @@
+//! Conversions from the f64 description to rapier: poses, joint axis alignment and colliders.
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d::geometry::ColliderBuilder;
+use rapier3d::math::{Pose, Real, Rotation, Vector};
+
+use crate::error::UrdfError;
+use crate::mesh::read_stl_vertices;
+use crate::model::Geometry;
+
+pub(super) fn iso_to_pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    Pose::from_parts(
+        Vector::new(t.x as Real, t.y as Real, t.z as Real),
+        Rotation::from_xyzw(q.i as Real, q.j as Real, q.k as Real, q.w as Real).normalize(),
+    )
+}
+
+/// A rotation taking +x to `axis` (the free axis of rapier's revolute/prismatic joints is x).
+pub(super) fn x_to_axis(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // axis = -x: any half turn about an axis orthogonal to x.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+pub(super) fn collider_for(
+    link: &str,
+    geometry: &Geometry,
+) -> Result<(ColliderBuilder, Isometry3<f64>), UrdfError> {
+    // rapier's cylinders are along y; URDF's cylinders and capsules are along z.
+    let y_to_z = Isometry3::from_parts(
+        nalgebra::Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    Ok(match geometry {
+        Geometry::Box { size } => (
+            ColliderBuilder::cuboid(
+                (size.x / 2.0) as Real,
+                (size.y / 2.0) as Real,
+                (size.z / 2.0) as Real,
+            ),
+            Isometry3::identity(),
+        ),
+        Geometry::Cylinder { radius, length } => (
+            ColliderBuilder::cylinder((length / 2.0) as Real, *radius as Real),
+            y_to_z,
+        ),
+        Geometry::Capsule { radius, length } => (
+            ColliderBuilder::capsule_z((length / 2.0) as Real, *radius as Real),
+            Isometry3::identity(),
+        ),
+        Geometry::Sphere { radius } => (
+            ColliderBuilder::ball(*radius as Real),
+            Isometry3::identity(),
+        ),
+        Geometry::Mesh { path, scale, .. } => {
+            let bytes = std::fs::read(path).map_err(|_| UrdfError::MissingMesh {
+                link: link.to_string(),
+                path: path.clone(),
+            })?;
+            let bad = |reason: String| UrdfError::BadMesh {
+                link: link.to_string(),
+                path: path.clone(),
+                reason,
+            };
+            let vertices = read_stl_vertices(&bytes).map_err(|e| bad(e.0))?;
+            let points: Vec<Vector> = vertices
+                .iter()
+                .filter(|p| p.iter().all(|c| c.is_finite()))
+                .map(|p| {
+                    Vector::new(
+                        p[0] * scale.x as Real,
+                        p[1] * scale.y as Real,
+                        p[2] * scale.z as Real,
+                    )
+                })
+                .collect();
+            if points.len() < 4 {
+                return Err(bad(format!("only {} usable vertices", points.len())));
+            }
+            // parry's hull computation is not guaranteed panic-free on degenerate point clouds;
+            // a panic here becomes an error like any other bad mesh.
+            let hull = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                ColliderBuilder::convex_hull(&points)
+            }))
+            .map_err(|_| bad("convex hull computation failed".to_string()))?;
+            let builder = hull.ok_or_else(|| bad("degenerate convex hull".to_string()))?;
+            (builder, Isometry3::identity())
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn x_to_axis_maps_x_onto_any_axis() {
+        for axis in [
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::z(),
+            Vector3::new(0.0, -1.0, 1.0),
+        ] {
+            let axis = axis.normalize();
+            let r = x_to_axis(&axis);
+            assert!((r * Vector3::x() - axis).norm() < 1e-12, "{axis:?}");
+        }
+    }
+}
