@@ -87,12 +87,18 @@ fn main() -> Result<()> {
     } else {
         "scripted expert"
     };
-    println!(
+    let header = format!(
         "scene {} ({}): \"{}\" with the {who}",
         scene.spec.name,
         args.scene.display(),
         scene.spec.instruction
     );
+    // With --json, stdout carries only the per-episode JSON lines.
+    if args.json {
+        eprintln!("{header}");
+    } else {
+        println!("{header}");
+    }
     let mut successes = 0;
     let mut total_steps = 0u64;
     let mut total_time = 0.0f64;
@@ -186,12 +192,17 @@ fn main() -> Result<()> {
             );
         }
     }
-    println!(
+    let summary = format!(
         "success rate {}/{} = {:.1}%, {:.1} control steps/s overall",
         successes,
         args.episodes,
         100.0 * successes as f64 / args.episodes as f64,
         total_steps as f64 / total_time
     );
+    if args.json {
+        eprintln!("{summary}");
+    } else {
+        println!("{summary}");
+    }
     Ok(())
 }
