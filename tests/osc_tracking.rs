@@ -45,6 +45,9 @@ fn held_goal_is_reached_within_one_second() {
         ];
         let rot = nalgebra::Matrix3::from_fn(|r, c| cols[c][r] as f64);
         let err_deg = angle_between(&rot, &goal_rot);
+        eprintln!(
+            "action {action:?}: after 1 s, {err_mm:.3} mm and {err_deg:.3} deg from the goal"
+        );
         assert!(
             err_mm <= 2.0,
             "action {action:?}: position error {err_mm:.3} mm after 1 s"
@@ -68,6 +71,10 @@ fn zero_action_holds_the_grasp_site_for_ten_seconds() {
                 .expect("step");
             worst = worst.max(dist(s.obs.grasp_site_position, start));
         }
+        eprintln!(
+            "{scene}: worst drift over 10 s of zero actions {:.4} mm",
+            worst * 1e3
+        );
         assert!(
             worst <= 1e-3,
             "{scene}: grasp site drifted {:.4} mm in 10 s",

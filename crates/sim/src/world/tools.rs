@@ -120,21 +120,6 @@ impl Fnv {
 }
 
 impl World {
-    /// Human-readable dump of the controller's inputs (for debugging tools).
-    pub fn debug_dynamics(&self) -> String {
-        let d = self.dynamics();
-        format!(
-            "site {:?}\nrot {}\nJ {}\nM {}\ng {}",
-            d.site_pos.as_slice(),
-            d.site_rot,
-            d.jacobian,
-            d.mass,
-            d.gravity
-        )
-    }
-}
-
-impl World {
     /// The controller's joint-space mass matrix next to Rapier's own augmented mass matrix
     /// (inverted from its LU factors), arm joints only, for consistency checks.
     pub fn mass_matrix_check(&self) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
