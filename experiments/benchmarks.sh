@@ -3,7 +3,7 @@
 # last stdout line is one JSON object; they are collected into runs/benchmarks/*.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --bins
+cargo build --release --workspace --bins
 mkdir -p runs/benchmarks
 run() { local name=$1; shift; "$@" > "runs/benchmarks/$name.log" 2>&1; tail -n 1 "runs/benchmarks/$name.log" > "runs/benchmarks/$name.json"; echo "$name: $(cat runs/benchmarks/$name.json)"; }
 run sim target/release/bench_sim --runs 5

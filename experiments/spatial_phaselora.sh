@@ -9,9 +9,10 @@ PRE_STEPS=${PRE_STEPS:-1500}
 FT_STEPS=${FT_STEPS:-600}
 EVAL_EPISODES=${EVAL_EPISODES:-20}
 OUT=${OUT:-runs/spatial_phaselora}
+# Extra pretraining flags, e.g. PRETRAIN_FLAGS=--state-in-prefix.
 mkdir -p "$OUT"
 bin=target/release
-cargo build --release --bins
+cargo build --release --workspace --bins
 
 [ -d runs/demos/pretrain ] || $bin/collect --scene scenes/libero_spatial_0.toml --scene scenes/piper_red_cube.toml \
     --episodes 40 --seed 1000 --images --out runs/demos/pretrain
@@ -27,7 +28,7 @@ stage() { # name, then the train arguments
   "$bin/train" "$@" --out "$dir" $resume
   touch "$dir/DONE"
 }
-stage pretrain pretrain --data runs/demos/pretrain --preset small --steps "$PRE_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0
+stage pretrain pretrain --data runs/demos/pretrain --preset small --steps "$PRE_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 ${PRETRAIN_FLAGS:-}
 for adapter in lora phaselora; do
   stage "ft_$adapter" finetune --data runs/demos/spatial --base "$OUT/pretrain/checkpoint" --adapter "$adapter" \
       --steps "$FT_STEPS" --lr 5e-4 --warmup 50 --checkpoint-every 200 --seed 0

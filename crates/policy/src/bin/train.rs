@@ -59,7 +59,14 @@ enum Cmd {
         dir: PathBuf,
     },
     /// Pretrain the full policy on a (multi-task) dataset.
-    Pretrain(RunArgs),
+    Pretrain {
+        #[command(flatten)]
+        run: RunArgs,
+        /// Add a proprioceptive state token to the prefix (pi0.5-LIBERO gives the policy no
+        /// state; off by default).
+        #[arg(long)]
+        state_in_prefix: bool,
+    },
     /// Fine-tune a frozen pretrained base with an adapter on one suite's dataset.
     Finetune {
         #[command(flatten)]
@@ -240,7 +247,10 @@ fn main() -> Result<()> {
                 std::process::exit(1);
             }
         }
-        Cmd::Pretrain(args) => {
+        Cmd::Pretrain {
+            run: args,
+            state_in_prefix,
+        } => {
             let device = parse_device(&args.device)?.autodiff();
             let ckpt = args.out.join("checkpoint");
             if args.resume && ckpt.exists() {
@@ -264,6 +274,7 @@ fn main() -> Result<()> {
             let cams = h.cameras.iter().map(|c| c.name.clone()).collect();
             let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;
             cfg.max_text_len = tok.max_len;
+            cfg.state_in_prefix = state_in_prefix;
             let set = open_set(&args.data, None, tok)?;
             run_loop(
                 Trainer::pretrain(cfg, args.train_config(), &device)?,
