@@ -158,6 +158,22 @@ impl RunArgs {
     }
 }
 
+/// With `--resume` and an existing `<out>/checkpoint`, continues that run to `--steps` and
+/// returns true; otherwise returns false (a fresh run starts).
+fn resume_if_asked(args: &RunArgs, device: &burn::tensor::Device) -> Result<bool> {
+    let ckpt = args.out.join("checkpoint");
+    if !(args.resume && ckpt.exists()) {
+        return Ok(false);
+    }
+    let mut trainer = Trainer::resume(&ckpt, device)?;
+    // Only the stopping point may change on resume; everything else is restored.
+    trainer.train.steps = args.steps;
+    let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
+    let set = open_set(&args.data, Some(norm), tok)?;
+    run_loop(trainer, &set, args)?;
+    Ok(true)
+}
+
 fn run_loop(mut trainer: Trainer, set: &TrainingSet, args: &RunArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -252,14 +268,8 @@ fn main() -> Result<()> {
             state_in_prefix,
         } => {
             let device = parse_device(&args.device)?.autodiff();
-            let ckpt = args.out.join("checkpoint");
-            if args.resume && ckpt.exists() {
-                let mut trainer = Trainer::resume(&ckpt, &device)?;
-                // Only the stopping point may change on resume; everything else is restored.
-                trainer.train.steps = args.steps;
-                let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
-                let set = open_set(&args.data, Some(norm), tok)?;
-                return run_loop(trainer, &set, &args);
+            if resume_if_asked(&args, &device)? {
+                return Ok(());
             }
             let ds = EpisodeDataset::open(&args.data)?;
             let tok = Tokenizer::build(
@@ -292,14 +302,8 @@ fn main() -> Result<()> {
             router_state_input,
         } => {
             let device = parse_device(&args.device)?.autodiff();
-            let ckpt = args.out.join("checkpoint");
-            if args.resume && ckpt.exists() {
-                let mut trainer = Trainer::resume(&ckpt, &device)?;
-                // Only the stopping point may change on resume; everything else is restored.
-                trainer.train.steps = args.steps;
-                let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
-                let set = open_set(&args.data, Some(norm), tok)?;
-                return run_loop(trainer, &set, &args);
+            if resume_if_asked(&args, &device)? {
+                return Ok(());
             }
             let Some(kind) = AdapterKind::parse(&adapter) else {
                 bail!("unknown adapter `{adapter}`")
