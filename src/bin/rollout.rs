@@ -171,7 +171,10 @@ fn main() -> Result<()> {
             Actor::Scripted(expert) => (
                 f32::NAN,
                 f32::NAN,
-                format!("last phase {:?}", expert.as_ref().map(|x| x.phase())),
+                match expert {
+                    Some(x) => format!("last phase {:?}", x.phase()),
+                    None => String::new(),
+                },
             ),
             Actor::Learned { p, e, .. } => (
                 mean(p),
