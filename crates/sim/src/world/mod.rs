@@ -142,7 +142,20 @@ impl World {
                 ),
             });
         }
-        let gripper = GripperController::new(0.035, 0.0, r.initial_gripper);
+        // The leader finger's travel: open = its upper limit, closed = its lower limit.
+        let finger = actuated
+            .iter()
+            .filter_map(|n| description.joint(n))
+            .find(|j| j.kind == phaselora_urdf::JointKind::Prismatic)
+            .ok_or_else(|| SimError::Robot {
+                path: scene.urdf_path.clone(),
+                reason: "no actuated prismatic finger joint".into(),
+            })?;
+        let gripper = GripperController::new(
+            finger.limits.upper as f32,
+            finger.limits.lower as f32,
+            r.initial_gripper,
+        );
         let finger_target = gripper.target();
         let mut initial: Vec<(String, f32)> = arm_names
             .iter()
