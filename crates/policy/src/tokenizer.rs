@@ -29,7 +29,27 @@ fn words(text: &str) -> impl Iterator<Item = String> + '_ {
         .map(|w| w.to_lowercase())
 }
 
+/// Vocabulary limit used for training datasets.
+pub const DEFAULT_VOCAB_LIMIT: usize = 4096;
+/// Hash buckets for out-of-vocabulary words in training datasets.
+pub const DEFAULT_OOV_BUCKETS: usize = 64;
+/// Maximum instruction length in tokens for training datasets.
+pub const DEFAULT_MAX_LEN: usize = 12;
+
 impl Tokenizer {
+    /// The tokenizer a training run ships with its checkpoint: built from every episode's
+    /// instruction with the default limits.
+    pub fn for_dataset(ds: &crate::dataset::EpisodeDataset) -> Self {
+        Self::build(
+            ds.episodes
+                .iter()
+                .map(|e| e.header.meta.instruction.as_str()),
+            DEFAULT_VOCAB_LIMIT,
+            DEFAULT_OOV_BUCKETS,
+            DEFAULT_MAX_LEN,
+        )
+    }
+
     /// Builds a vocabulary from instructions, limited to `vocab_limit` words (sorted, so the
     /// result does not depend on the order of the instructions).
     pub fn build<'a>(

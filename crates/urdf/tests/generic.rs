@@ -4,26 +4,9 @@ mod common;
 
 use std::path::PathBuf;
 
-use common::Rng;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use common::{Rng, to_iso};
 use phaselora_urdf::{BuildOptions, Geometry, JointKind, RobotDescription};
 use rapier3d::prelude::*;
-
-fn to_iso(p: &Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(
-            p.translation.x as f64,
-            p.translation.y as f64,
-            p.translation.z as f64,
-        ),
-        UnitQuaternion::from_quaternion(Quaternion::new(
-            p.rotation.w as f64,
-            p.rotation.x as f64,
-            p.rotation.y as f64,
-            p.rotation.z as f64,
-        )),
-    )
-}
 
 /// A binary STL of the unit cube [0, 1]^3 (12 triangles).
 fn cube_stl() -> Vec<u8> {

@@ -4,26 +4,9 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use common::{Rng, random_arm_q, twin};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use common::{Rng, random_arm_q, to_iso, twin};
 use phaselora_urdf::{BuildOptions, LoadedRobot, RobotDescription, UrdfError};
 use rapier3d::prelude::*;
-
-fn to_iso(p: &Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(
-            p.translation.x as f64,
-            p.translation.y as f64,
-            p.translation.z as f64,
-        ),
-        UnitQuaternion::from_quaternion(Quaternion::new(
-            p.rotation.w as f64,
-            p.rotation.x as f64,
-            p.rotation.y as f64,
-            p.rotation.z as f64,
-        )),
-    )
-}
 
 fn base_pose() -> Pose {
     Pose::from_parts(

@@ -58,14 +58,7 @@ fn main() -> Result<()> {
     };
     dataset::generate(&tmp, &cfg_s)?;
     let ds = EpisodeDataset::open(&tmp)?;
-    let tok = Tokenizer::build(
-        ds.episodes
-            .iter()
-            .map(|e| e.header.meta.instruction.as_str()),
-        4096,
-        64,
-        12,
-    );
+    let tok = Tokenizer::for_dataset(&ds);
     let norm = TrainingSet::compute_stats(&ds)?;
     let set = TrainingSet::new(ds, norm.clone(), tok.clone(), &WeakTargetConfig::default())?;
     let mut base_cfg =

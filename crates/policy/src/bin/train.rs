@@ -272,14 +272,7 @@ fn main() -> Result<()> {
                 return Ok(());
             }
             let ds = EpisodeDataset::open(&args.data)?;
-            let tok = Tokenizer::build(
-                ds.episodes
-                    .iter()
-                    .map(|e| e.header.meta.instruction.as_str()),
-                4096,
-                64,
-                12,
-            );
+            let tok = Tokenizer::for_dataset(&ds);
             let h = &ds.episodes[0].header;
             let cams = h.cameras.iter().map(|c| c.name.clone()).collect();
             let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;

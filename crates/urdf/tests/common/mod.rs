@@ -69,3 +69,20 @@ pub fn random_arm_q(rng: &mut Rng, robot: &RobotDescription) -> Vec<(String, f64
         .map(|j| (j.name.clone(), rng.uniform(j.limits.lower, j.limits.upper)))
         .collect()
 }
+
+/// A Rapier pose as an f64 nalgebra isometry, to compare with forward kinematics.
+pub fn to_iso(p: &rapier3d::math::Pose) -> nalgebra::Isometry3<f64> {
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(
+            p.translation.x as f64,
+            p.translation.y as f64,
+            p.translation.z as f64,
+        ),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            p.rotation.w as f64,
+            p.rotation.x as f64,
+            p.rotation.y as f64,
+            p.rotation.z as f64,
+        )),
+    )
+}
