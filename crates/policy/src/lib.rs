@@ -16,6 +16,8 @@ pub mod device;
 pub mod error;
 pub mod flow;
 pub mod fsutil;
+pub mod gru_kernel;
+pub mod gru_op;
 pub mod loss;
 pub mod merge;
 pub mod model;

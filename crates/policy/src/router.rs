@@ -120,10 +120,22 @@ impl Gru {
         }
     }
 
-    /// Last hidden state of `x: [b, t, d_in]` → `[b, h]`.
+    /// Last hidden state of `x: [b, t, d_in]` → `[b, h]`: the fused recurrence
+    /// ([`crate::gru_op`]) on the CPU backend, the composed ops elsewhere.
     pub fn last_state(&self, x: Tensor<3>) -> Tensor<2> {
-        let [b, t, _] = x.dims();
         let gx = self.input.forward(x); // [b, t, 3h], input projection of all steps at once
+        if let Some(b_h) = &self.hidden.bias
+            && let Some(h) =
+                crate::gru_op::fused_last_state(gx.clone(), self.hidden.weight.val(), b_h.val())
+        {
+            return h;
+        }
+        self.last_state_composed(gx)
+    }
+
+    /// The recurrence as composed tensor ops (any backend), from the input projection `gx`.
+    pub fn last_state_composed(&self, gx: Tensor<3>) -> Tensor<2> {
+        let [b, t, _] = gx.dims();
         let h3 = gx.dims()[2];
         let hd = h3 / 3;
         let mut h = Tensor::<2>::zeros([b, hd], &gx.device());
@@ -311,5 +323,58 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn fused_gru_matches_composed_values_and_gradients() {
+        use crate::model_io::host_vec;
+        let dev = Device::flex().autodiff();
+        let mut rng = SeededRng::new(3);
+        // 19 samples: one full fused chunk and a partial one.
+        let (b, t, d, h) = (19, 6, 5, 7);
+        let gru = Gru::new(d, h, &mut rng, &dev);
+        let x = rng.normal_tensor([b, t, d], 1.0, &dev).require_grad();
+        let c = rng.normal_tensor([b, h], 1.0, &dev);
+        let run = |fused: bool| {
+            let gx = gru.input.forward(x.clone());
+            let out = if fused {
+                let bias = gru.hidden.bias.as_ref().unwrap().val();
+                crate::gru_op::fused_last_state(gx, gru.hidden.weight.val(), bias)
+                    .expect("flex device")
+            } else {
+                gru.last_state_composed(gx)
+            };
+            let grads = out.clone().mul(c.clone()).sum().backward();
+            let g = |t: Tensor<2>| host_vec(t.grad(&grads).expect("gradient"));
+            (
+                host_vec(out),
+                host_vec(x.grad(&grads).expect("x gradient")),
+                g(gru.input.weight.val()),
+                g(gru.hidden.weight.val()),
+                host_vec(
+                    gru.hidden
+                        .bias
+                        .as_ref()
+                        .unwrap()
+                        .val()
+                        .grad(&grads)
+                        .expect("bias gradient"),
+                ),
+            )
+        };
+        let (f, c_) = (run(true), run(false));
+        let close = |name: &str, a: &[f32], b: &[f32]| {
+            assert_eq!(a.len(), b.len(), "{name}");
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                assert!((x - y).abs() < 2e-5 * (1.0 + y.abs()), "{name}[{i}]: {x} vs {y}");
+            }
+        };
+        close("h", &f.0, &c_.0);
+        close("dx", &f.1, &c_.1);
+        close("dW_i", &f.2, &c_.2);
+        close("dW_h", &f.3, &c_.3);
+        close("db_h", &f.4, &c_.4);
+        // Bitwise repeatable.
+        assert_eq!(run(true).3, f.3);
     }
 }

@@ -1,0 +1,90 @@
+//! Phase breakdown of one training step and one inference chunk (development aid).
+use phaselora_policy::adapters::{AdapterKind, AdapterSettings, AdapterCtx};
+use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
+use phaselora_policy::model::{PolicyConfig, VlaModel};
+use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
+use phaselora_policy::weak_targets::WeakTargetConfig;
+use burn::tensor::Device;
+use std::time::Instant;
+
+fn med(mut v: Vec<f64>) -> f64 { v.sort_by(|a, b| a.total_cmp(b)); v[v.len() / 2] }
+
+fn main() -> anyhow::Result<()> {
+    let tmp = std::env::temp_dir().join(format!("profile_step_{}", std::process::id()));
+    let cfg_s = dataset::SynthConfig { episodes: 4, steps: 40, image_size: 32, ..Default::default() };
+    dataset::generate(&tmp, &cfg_s)?;
+    let ds = EpisodeDataset::open(&tmp)?;
+    let tok = Tokenizer::for_dataset(&ds);
+    let norm = TrainingSet::compute_stats(&ds)?;
+    let set = TrainingSet::new(ds, norm, tok.clone(), &WeakTargetConfig::default())?;
+    let mut base = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
+    base.max_text_len = tok.max_len;
+    let ad = Device::flex().autodiff();
+    let idx: Vec<(usize, usize)> = (0..32).map(|i| set.index[(i * 7) % set.index.len()]).collect();
+    let batch = set.batch(&base, &idx, None, &ad)?;
+    let names: Vec<String> = std::env::args().skip(1).collect();
+    if names.is_empty() { kernel_timing(); }
+    for name in &names {
+        let kind = AdapterKind::parse(name).unwrap();
+        let mut cfg = base.clone();
+        cfg.adapter = Some(AdapterSettings::new(kind, 8, 16));
+        let tc = TrainConfig { batch_size: 32, augment: false, warmup: 0, lr: 1e-4, ..TrainConfig::default() };
+        let mut tr = Trainer::finetune(VlaModel::new(&base, 0, &ad), cfg.clone(), tc.clone(), &ad)?;
+        let (mut f, mut b, mut o, mut r, mut rb) = (vec![], vec![], vec![], vec![], vec![]);
+        for run in 0..8 {
+            let t = Instant::now();
+            let parts = compute_loss(&tr.model, &tr.cfg, &tr.train, &batch, &mut tr.rng);
+            let _ = phaselora_policy::model_io::host_vec(parts.total.clone());
+            let t1 = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            let grads = parts.total.backward();
+            let t2 = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            let m = tr.model.clone();
+            let (m, _) = tr.opt.step(m, &grads, 1e-4);
+            tr.model = m;
+            let t3 = t.elapsed().as_secs_f64() * 1e3;
+            // router alone
+            let t = Instant::now();
+            let mut ctx = AdapterCtx::plain(false);
+            let cache = tr.model.encode_prefix(&batch.input, &mut ctx);
+            let t_enc = t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            let d = descriptors(&tr.model, &tr.cfg, &cache, &batch.input, &mut tr.rng, true);
+            let (t4, t5) = if let Some((d, true)) = d {
+                let s = d.p.clone().sum() + d.e.clone().sum();
+                let _ = phaselora_policy::model_io::host_vec(s.clone());
+                let t4 = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let _g = s.backward();
+                (t4, t.elapsed().as_secs_f64() * 1e3)
+            } else { (0.0, 0.0) };
+            let _ = t_enc;
+            if run > 0 { f.push(t1); b.push(t2); o.push(t3); r.push(t4); rb.push(t5); }
+        }
+        println!("{name:<20} fwd {:7.1}  bwd {:7.1}  opt {:7.1}  | router fwd {:6.1} router(+enc) bwd {:6.1}", med(f), med(b), med(o), med(r), med(rb));
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
+}
+
+#[allow(dead_code)]
+pub fn kernel_timing() {
+    use phaselora_policy::gru_kernel::{self, GruDims};
+    let d = GruDims { batch: 32, steps: 30, hidden: 128 };
+    let gx: Vec<f32> = (0..32 * 30 * 384).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+    let w: Vec<f32> = (0..128 * 384).map(|i| ((i * 104729) % 1000) as f32 / 10000.0 - 0.05).collect();
+    let b = vec![0.01f32; 384];
+    let dh = vec![0.1f32; 32 * 128];
+    let (mut f, mut bw) = (vec![], vec![]);
+    for _ in 0..20 {
+        let t = Instant::now();
+        let (_, tape) = gru_kernel::forward(d, &gx, &w, &b, true);
+        f.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let _ = gru_kernel::backward(d, &tape.unwrap(), &w, &dh);
+        bw.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!("kernel fwd {:.2} ms bwd {:.2} ms", med(f), med(bw));
+}
