@@ -4,6 +4,10 @@
 //! Written here rather than taken from `burn-optim` because the paper clips the *global* gradient
 //! norm and `--resume` must be bitwise: the moments are kept per parameter path and saved as
 //! plain tensors. Update (PyTorch AdamW): `p ← p (1 − lr·wd) − lr · m̂ / (√v̂ + ε)`.
+//!
+//! The update is fused: gradients, parameters and moments of all trainable tensors are laid end
+//! to end (in path order) and updated with a dozen whole-vector ops, instead of a dozen ops per
+//! parameter tensor. Element by element it is the same arithmetic as a per-tensor update.
 
 use crate::model_io::{MapAction, ParamFn, PathMapper};
 use burn::module::{Module, ModuleVisitor, Param};
@@ -47,15 +51,43 @@ pub fn learning_rate(step: usize, peak: f64, warmup: usize) -> f64 {
     }
 }
 
-/// AdamW state: step count and first/second moments per parameter path (flattened).
+/// AdamW state: step count and first/second moments of every trainable parameter.
 #[derive(Clone, Debug, Default)]
 pub struct AdamW {
     /// Settings.
     pub settings: AdamWSettings,
     /// Optimizer steps taken.
     pub steps: usize,
-    /// `(m, v)` per path.
-    pub moments: BTreeMap<String, (Tensor<1>, Tensor<1>)>,
+    /// Moments laid end to end over the trainable set of the last step.
+    flat: Option<FlatMoments>,
+    /// Moments of parameters outside that set (e.g. restored before the first step).
+    parked: BTreeMap<String, (Tensor<1>, Tensor<1>)>,
+}
+
+/// `(m, v)` of the parameters in `layout` (`(path, element count)` in path order), end to end.
+#[derive(Clone, Debug)]
+struct FlatMoments {
+    layout: Vec<(String, usize)>,
+    m: Tensor<1>,
+    v: Tensor<1>,
+}
+
+impl FlatMoments {
+    /// Per-path views of the flat moments.
+    fn split(&self) -> Vec<(String, (Tensor<1>, Tensor<1>))> {
+        let mut off = 0;
+        self.layout
+            .iter()
+            .map(|(p, n)| {
+                let r = off..off + n;
+                off += n;
+                (
+                    p.clone(),
+                    (self.m.clone().slice(r.clone()), self.v.clone().slice(r)),
+                )
+            })
+            .collect()
+    }
 }
 
 struct GradCollector<'a> {
@@ -95,57 +127,54 @@ pub fn collect_grads<M: Module>(m: &M, grads: &Gradients) -> BTreeMap<String, Te
 
 /// Global L2 norm of a gradient set.
 pub fn global_norm(grads: &BTreeMap<String, Tensor<1>>) -> f32 {
-    let sq = grads
-        .values()
-        .map(|g| g.clone().square().sum())
-        .reduce(|a, b| a + b);
-    match sq {
-        Some(s) => crate::model_io::host_vec(s)
-            .first()
-            .map(|v| v.sqrt())
-            .unwrap_or(f32::NAN),
-        None => 0.0,
+    if grads.is_empty() {
+        return 0.0;
+    }
+    norm_of(&Tensor::cat(grads.values().cloned().collect(), 0))
+}
+
+fn norm_of(flat: &Tensor<1>) -> f32 {
+    crate::model_io::host_vec(flat.clone().square().sum())
+        .first()
+        .map(|v| v.sqrt())
+        .unwrap_or(f32::NAN)
+}
+
+/// Collects the current values (flattened, inner backend) of the parameters in `wanted`.
+struct ValueCollector<'a> {
+    wanted: &'a BTreeMap<String, Tensor<1>>,
+    stack: Vec<String>,
+    out: BTreeMap<String, Tensor<1>>,
+}
+
+impl ModuleVisitor for ValueCollector<'_> {
+    fn enter_module(&mut self, name: &str, _: &str) {
+        self.stack.push(name.to_string());
+    }
+    fn exit_module(&mut self, _: &str, _: &str) {
+        self.stack.pop();
+    }
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let path = self.stack.join(".");
+        if self.wanted.contains_key(&path) {
+            let v = param.val().inner();
+            let n = v.shape().num_elements();
+            self.out.insert(path, v.reshape([n]));
+        }
     }
 }
 
-struct Update<'a> {
-    opt: &'a mut AdamW,
-    grads: BTreeMap<String, Tensor<1>>,
-    lr: f32,
-    clip: f32,
+/// Writes updated values back (same shapes, same gradient requirement).
+struct WriteBack {
+    values: BTreeMap<String, Tensor<1>>,
 }
 
-impl ParamFn for Update<'_> {
+impl ParamFn for WriteBack {
     fn call<const D: usize>(&mut self, path: &str, value: Tensor<D>, rg: bool) -> MapAction<D> {
-        let Some(g) = self.grads.remove(path) else {
-            return MapAction::Keep;
-        };
-        let s = self.opt.settings.clone();
-        let t = self.opt.steps as i32;
-        let dims = value.dims();
-        let n = g.dims()[0];
-        let p = value.inner().reshape([n]);
-        let g = if self.clip != 1.0 {
-            g.mul_scalar(self.clip)
-        } else {
-            g
-        };
-        let (m, v) = match self.opt.moments.remove(path) {
-            Some((m, v)) => (
-                m.mul_scalar(s.beta1) + g.clone().mul_scalar(1.0 - s.beta1),
-                v.mul_scalar(s.beta2) + g.square().mul_scalar(1.0 - s.beta2),
-            ),
-            None => (
-                g.clone().mul_scalar(1.0 - s.beta1),
-                g.square().mul_scalar(1.0 - s.beta2),
-            ),
-        };
-        let mhat = m.clone().div_scalar(1.0 - s.beta1.powi(t));
-        let vhat = v.clone().div_scalar(1.0 - s.beta2.powi(t));
-        let upd = mhat.div(vhat.sqrt().add_scalar(s.eps)).mul_scalar(self.lr);
-        let p = p.mul_scalar(1.0 - self.lr * s.weight_decay) - upd;
-        self.opt.moments.insert(path.to_string(), (m, v));
-        MapAction::Replace(p.reshape(dims), rg)
+        match self.values.remove(path) {
+            Some(v) => MapAction::Replace(v.reshape(value.dims()), rg),
+            None => MapAction::Keep,
+        }
     }
 }
 
@@ -155,35 +184,111 @@ impl AdamW {
         Self {
             settings,
             steps: 0,
-            moments: BTreeMap::new(),
+            flat: None,
+            parked: BTreeMap::new(),
         }
+    }
+
+    /// Moments of `layout`, end to end: those of the last step when the trainable set is the
+    /// same, otherwise re-assembled (zeros for parameters without moments yet, which gives the
+    /// first-step moments `(1 − β) g` exactly).
+    fn moments_for(
+        &mut self,
+        layout: &[(String, usize)],
+        device: &burn::tensor::Device,
+    ) -> (Tensor<1>, Tensor<1>) {
+        if let Some(f) = self.flat.take() {
+            if f.layout == layout {
+                return (f.m, f.v);
+            }
+            self.parked.extend(f.split());
+        }
+        let (mut ms, mut vs) = (Vec::new(), Vec::new());
+        for (p, n) in layout {
+            let (m, v) = self.parked.remove(p).unwrap_or_else(|| {
+                let z = Tensor::<1>::zeros([*n], device);
+                (z.clone(), z)
+            });
+            ms.push(m);
+            vs.push(v);
+        }
+        (Tensor::cat(ms, 0), Tensor::cat(vs, 0))
     }
 
     /// One update of every trainable parameter of `m` that has a gradient. Returns the updated
     /// module and the pre-clip global gradient norm.
     pub fn step<M: Module>(&mut self, m: M, grads: &Gradients, lr: f64) -> (M, f32) {
         let g = collect_grads(&m, grads);
-        let norm = global_norm(&g);
-        let clip = if self.settings.clip_norm > 0.0 && norm > self.settings.clip_norm {
-            self.settings.clip_norm / (norm + 1e-6)
+        self.steps += 1;
+        if g.is_empty() {
+            return (m, 0.0);
+        }
+        let layout: Vec<(String, usize)> =
+            g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
+        let grad = Tensor::cat(g.values().cloned().collect(), 0);
+        let device = grad.device();
+        let norm = norm_of(&grad);
+        let s = self.settings.clone();
+        let clip = if s.clip_norm > 0.0 && norm > s.clip_norm {
+            s.clip_norm / (norm + 1e-6)
         } else {
             1.0
         };
-        self.steps += 1;
-        let mut mapper = PathMapper::new(Update {
-            opt: self,
-            grads: g,
-            lr: lr as f32,
-            clip,
+        let t = self.steps as i32;
+        let lr = lr as f32;
+        let mut vc = ValueCollector {
+            wanted: &g,
+            stack: Vec::new(),
+            out: BTreeMap::new(),
+        };
+        m.visit(&mut vc);
+        let values = Tensor::cat(
+            layout.iter().map(|(p, _)| vc.out[p].clone()).collect(),
+            0,
+        );
+        let grad = if clip != 1.0 {
+            grad.mul_scalar(clip)
+        } else {
+            grad
+        };
+        let (m0, v0) = self.moments_for(&layout, &device);
+        let mo = m0.mul_scalar(s.beta1) + grad.clone().mul_scalar(1.0 - s.beta1);
+        let vo = v0.mul_scalar(s.beta2) + grad.square().mul_scalar(1.0 - s.beta2);
+        let mhat = mo.clone().div_scalar(1.0 - s.beta1.powi(t));
+        let vhat = vo.clone().div_scalar(1.0 - s.beta2.powi(t));
+        let upd = mhat.div(vhat.sqrt().add_scalar(s.eps)).mul_scalar(lr);
+        let new = values.mul_scalar(1.0 - lr * s.weight_decay) - upd;
+        let mut off = 0;
+        let pieces: BTreeMap<String, Tensor<1>> = layout
+            .iter()
+            .map(|(p, n)| {
+                let piece = new.clone().slice(off..off + n);
+                off += n;
+                (p.clone(), piece)
+            })
+            .collect();
+        self.flat = Some(FlatMoments {
+            layout,
+            m: mo,
+            v: vo,
         });
-        let m = m.map(&mut mapper);
+        let m = m.map(&mut PathMapper::new(WriteBack { values: pieces }));
         (m, norm)
+    }
+
+    /// Every parameter's moments by path.
+    fn all_moments(&self) -> BTreeMap<String, (Tensor<1>, Tensor<1>)> {
+        let mut all = self.parked.clone();
+        if let Some(f) = &self.flat {
+            all.extend(f.split());
+        }
+        all
     }
 
     /// Moments as host tensors `m/<path>`, `v/<path>` (for checkpoints).
     pub fn state_tensors(&self) -> BTreeMap<String, TensorData> {
         let mut out = BTreeMap::new();
-        for (p, (m, v)) in &self.moments {
+        for (p, (m, v)) in self.all_moments() {
             out.insert(format!("m/{p}"), m.to_data());
             out.insert(format!("v/{p}"), v.to_data());
         }
@@ -205,7 +310,8 @@ impl AdamW {
                 vs.insert(p.to_string(), Tensor::<1>::from_data(d, device));
             }
         }
-        self.moments = ms
+        self.flat = None;
+        self.parked = ms
             .into_iter()
             .filter_map(|(p, m)| vs.remove(&p).map(|v| (p, (m, v))))
             .collect();

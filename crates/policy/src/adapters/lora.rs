@@ -38,7 +38,12 @@ impl LoraAdapter {
 
     /// The update `(α/r)(x A) B`; `x: [batch, tokens, d_in]` → `[batch, tokens, d_out]`.
     pub fn delta(&self, x: Tensor<3>) -> Tensor<3> {
-        linear(linear(x, self.lora_a.val(), None), self.lora_b.val(), None).mul_scalar(self.scale)
+        let out = linear(linear(x, self.lora_a.val(), None), self.lora_b.val(), None);
+        if self.scale == 1.0 {
+            out
+        } else {
+            out.mul_scalar(self.scale)
+        }
     }
 
     /// Trainable parameter count `r (d_in + d_out)`.

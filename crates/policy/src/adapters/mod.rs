@@ -33,6 +33,9 @@ pub struct Route {
     pub c_e: Tensor<3>,
     /// Coefficient of `B_PE`.
     pub c_pe: Tensor<3>,
+    /// `[batch, 1, 1 + n_terms, 1]`: `1` (for `B0`) then the coefficients of the descriptor
+    /// factors this kind has, in `(B_P, B_E, B_PE)` order (PhaseLoRA family only).
+    pub stacked: Option<Tensor<4>>,
 }
 
 impl Route {
@@ -53,12 +56,24 @@ impl Route {
             (AdapterKind::NoPe, false) => (p.clone(), e.clone(), zero),
             _ => (p.clone(), e.clone(), pe),
         };
+        let stacked = kind.is_phaselora_family().then(|| {
+            let terms = kind.phase_terms(reference_route_modes);
+            let mut cols = vec![p.ones_like()];
+            for (on, c) in terms.into_iter().zip([&c_p, &c_e, &c_pe]) {
+                if on {
+                    cols.push(c.clone());
+                }
+            }
+            let k = cols.len();
+            Tensor::cat(cols, 2).reshape([b, 1, k, 1])
+        });
         Self {
             p,
             e,
             c_p,
             c_e,
             c_pe,
+            stacked,
         }
     }
 }

@@ -2,9 +2,9 @@
 //!
 //! One shared right factor `A` per layer; B0 follows LoRA init (zero, with `A ~ N(0, 0.01²)`) and
 //! `B_P = B_E = B_PE = 0`, so a fresh layer is exactly LoRA. One (P̂, Ê) pair per sample is shared
-//! by all layers, tokens and denoising steps. The forward never materialises `B_t`: it computes
-//! `(xA) B0` as LoRA does and adds the descriptor terms `[c_P xA, c_E xA, c_PE xA] [B_P; B_E; B_PE]`
-//! in one matmul, which is exactly zero while the descriptor factors are zero.
+//! by all layers, tokens and denoising steps. The forward never materialises `B_t`: it scales the
+//! rank-`r` activations `h = xA` by `[1, c_P, c_E, c_PE]` and multiplies once by the stacked
+//! factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`).
 
 use super::Route;
 use crate::rng::SeededRng;
@@ -53,28 +53,36 @@ impl PhaseLoraAdapter {
         }
     }
 
-    /// The update for `x: [batch, tokens, d_in]` with per-sample coefficients in `route`.
+    /// The update for `x: [batch, tokens, d_in]` with per-sample coefficients in `route`:
+    /// `[h, c_P h, c_E h, c_PE h] [B0; B_P; B_E; B_PE]` with `h = x A`, one matmul of inner size
+    /// `(1 + n_terms) r`. The descriptor rows contribute exact zeros while their factors are zero.
     pub fn delta(&self, x: Tensor<3>, route: &Route) -> Tensor<3> {
         let h = linear(x, self.lora_a.val(), None);
-        let base = linear(h.clone(), self.lora_b0.val(), None);
-        let mut hs = Vec::with_capacity(3);
-        let mut bs = Vec::with_capacity(3);
-        for (b, c) in [
-            (&self.lora_bp, &route.c_p),
-            (&self.lora_be, &route.c_e),
-            (&self.lora_bpe, &route.c_pe),
-        ] {
-            if let Some(b) = b {
-                hs.push(h.clone().mul(c.clone()));
-                bs.push(b.val());
-            }
-        }
-        let out = if hs.is_empty() {
-            base
+        let factors: Vec<Tensor<2>> = std::iter::once(&self.lora_b0)
+            .chain([&self.lora_bp, &self.lora_be, &self.lora_bpe].into_iter().flatten())
+            .map(|b| b.val())
+            .collect();
+        let out = if factors.len() == 1 {
+            linear(h, self.lora_b0.val(), None)
         } else {
-            base + linear(Tensor::cat(hs, 2), Tensor::cat(bs, 0), None)
+            let stacked = route
+                .stacked
+                .as_ref()
+                .expect("PhaseLoRA route carries stacked coefficients");
+            let [b, t, r] = h.dims();
+            let k = factors.len();
+            assert_eq!(stacked.dims()[2], k, "route terms do not match the adapter's factors");
+            let hk = h
+                .reshape([b, t, 1, r])
+                .mul(stacked.clone())
+                .reshape([b, t, k * r]);
+            linear(hk, Tensor::cat(factors, 0), None)
         };
-        out.mul_scalar(self.scale)
+        if self.scale == 1.0 {
+            out
+        } else {
+            out.mul_scalar(self.scale)
+        }
     }
 
     /// `Σ ||B_P||² + ||B_E||² + ||B_PE||²` of this layer (the regulariser of eq. 12).

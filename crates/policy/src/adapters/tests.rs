@@ -50,8 +50,14 @@ fn route(kind: AdapterKind, p: &[f32], e: &[f32]) -> Route {
 
 #[test]
 fn phaselora_with_zero_descriptor_factors_equals_lora_exactly() {
+    // A small layer and the `small` preset's expert shapes (rank 16, 64 -> 128 and 128 -> 64).
+    for (d_in, d_out, r, scale) in [(24, 40, 4, 0.5), (64, 128, 16, 1.0), (128, 64, 16, 1.0)] {
+        zero_factors_equal_lora(d_in, d_out, r, scale);
+    }
+}
+
+fn zero_factors_equal_lora(d_in: usize, d_out: usize, r: usize, scale: f32) {
     let mut rng = SeededRng::new(3);
-    let (d_in, d_out, r) = (24, 40, 4);
     let mut base_l = AdaptedLinear::new(d_in, d_out, &mut rng, &dev());
     let mut base_p = AdaptedLinear {
         weight: Param::from_tensor(base_l.weight.val()),
@@ -62,21 +68,29 @@ fn phaselora_with_zero_descriptor_factors_equals_lora_exactly() {
     base_l.adapter = Some(Adapter::Lora(lora::LoraAdapter {
         lora_a: Param::from_tensor(a.clone()),
         lora_b: Param::from_tensor(b0.clone()),
-        scale: 0.5,
+        scale,
     }));
-    let mut ph =
-        phaselora::PhaseLoraAdapter::new(d_in, d_out, r, 2.0, 0.01, [true; 3], &mut rng, &dev());
+    let mut ph = phaselora::PhaseLoraAdapter::new(
+        d_in,
+        d_out,
+        r,
+        scale * r as f32,
+        0.01,
+        [true; 3],
+        &mut rng,
+        &dev(),
+    );
     ph.lora_a = Param::from_tensor(a);
     ph.lora_b0 = Param::from_tensor(b0);
     base_p.adapter = Some(Adapter::PhaseLora(ph));
-    let x = rng.normal_tensor([3, 5, d_in], 1.0, &dev());
+    let x = rng.normal_tensor([32, 10, d_in], 1.0, &dev());
     let y_l = host_vec(base_l.forward(x.clone(), &mut AdapterCtx::plain(true)));
     for (p, e) in [(0.0, 0.0), (0.3, 0.9), (1.0, 1.0), (0.77, 0.01)] {
         let mut ctx = AdapterCtx {
             route: Some(route(
                 AdapterKind::Phaselora,
-                &[p, 0.5, 1.0 - p],
-                &[e, 0.2, e],
+                &[p, 0.5, 1.0 - p].repeat(11)[..32],
+                &[e, 0.2, e].repeat(11)[..32],
             )),
             inference: true,
             aux: None,
@@ -96,7 +110,7 @@ fn phaselora_with_zero_descriptor_factors_equals_lora_exactly() {
         )));
     }
     let mut ctx = AdapterCtx {
-        route: Some(route(AdapterKind::Phaselora, &[0.5; 3], &[0.5; 3])),
+        route: Some(route(AdapterKind::Phaselora, &[0.5; 32], &[0.5; 32])),
         inference: true,
         aux: None,
     };
