@@ -24,12 +24,14 @@ fn main() -> anyhow::Result<()> {
     let idx: Vec<(usize, usize)> = (0..32).map(|i| set.index[(i * 7) % set.index.len()]).collect();
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
-    if names.is_empty() { kernel_timing(); }
+    if names.is_empty() { kernel_timing(); router_timing(); }
     for name in &names {
-        let kind = AdapterKind::parse(name).unwrap();
+        let (name_k, noreg) = match name.strip_suffix("_noreg") { Some(n) => (n.to_string(), true), None => (name.clone(), false) };
+        let kind = AdapterKind::parse(&name_k).unwrap();
         let mut cfg = base.clone();
         cfg.adapter = Some(AdapterSettings::new(kind, 8, 16));
-        let tc = TrainConfig { batch_size: 32, augment: false, warmup: 0, lr: 1e-4, ..TrainConfig::default() };
+        let mut tc = TrainConfig { batch_size: 32, augment: false, warmup: 0, lr: 1e-4, ..TrainConfig::default() };
+        if noreg { tc.reg_weight = 0.0; }
         let mut tr = Trainer::finetune(VlaModel::new(&base, 0, &ad), cfg.clone(), tc.clone(), &ad)?;
         let (mut f, mut b, mut o, mut r, mut rb) = (vec![], vec![], vec![], vec![], vec![]);
         for run in 0..8 {
@@ -87,4 +89,39 @@ pub fn kernel_timing() {
         bw.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!("kernel fwd {:.2} ms bwd {:.2} ms", med(f), med(bw));
+}
+
+#[allow(dead_code)]
+pub fn router_timing() {
+    use phaselora_policy::router::Router;
+    use phaselora_policy::rng::SeededRng;
+    use phaselora_policy::model_io::host_vec;
+    let dev = Device::flex().autodiff();
+    let mut rng = SeededRng::new(0);
+    let router = Router::new(128, None, 128, &mut rng, &dev);
+    let pool = rng.normal_tensor([32, 128], 1.0, &dev);
+    let feats = rng.normal_tensor([32, 30, 23], 1.0, &dev);
+    let x = rng.normal_tensor([32, 30, 128], 1.0, &dev).require_grad();
+    let (mut a, mut b, mut c, mut d, mut e) = (vec![], vec![], vec![], vec![], vec![]);
+    for _ in 0..15 {
+        let t = Instant::now();
+        let out = router.forward(pool.clone(), None, feats.clone(), None);
+        let _ = host_vec(out.p.clone());
+        a.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let _g = (out.p + out.e).sum().backward();
+        b.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let h = router.gru.last_state(x.clone());
+        let _ = host_vec(h.clone().slice([0..1, 0..1]).reshape([1]));
+        c.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let _g = h.sum().backward();
+        d.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let y = router.action_proj.forward(feats.clone());
+        let _ = host_vec(y.slice([0..1, 0..1, 0..1]).reshape([1]));
+        e.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!("router fwd {:.2} bwd {:.2} | gru fwd {:.2} bwd {:.2} | action_proj {:.2}", med(a), med(b), med(c), med(d), med(e));
 }

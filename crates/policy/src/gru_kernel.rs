@@ -341,6 +341,86 @@ pub fn forward(
     (hs, tape.then_some(GruTape { chunks }))
 }
 
+/// The input projection of all steps at once, `gx = x W_i + b_i`, for `x: [rows, d_in]`,
+/// `w_i: [d_in, g]`, `b_i: [g]` → `[rows, g]`.
+pub fn input_projection(rows: usize, d_in: usize, x: &[f32], w_i: &[f32], b_i: &[f32]) -> Vec<f32> {
+    let g = b_i.len();
+    assert_eq!(x.len(), rows * d_in, "gru input projection: x shape");
+    assert_eq!(w_i.len(), d_in * g, "gru input projection: w_i shape");
+    let mut gx = Vec::with_capacity(rows * g);
+    for _ in 0..rows {
+        gx.extend_from_slice(b_i);
+    }
+    let xv = View {
+        data: x,
+        rs: d_in,
+        cs: 1,
+    };
+    let wv = View {
+        data: w_i,
+        rs: g,
+        cs: 1,
+    };
+    matmul(rows, g, d_in, &mut gx, true, xv, wv);
+    gx
+}
+
+/// Gradients of [`input_projection`] from `dgx: [rows, g]`: `(∂x, ∂W_i, ∂b_i)`.
+pub fn input_projection_backward(
+    rows: usize,
+    d_in: usize,
+    x: &[f32],
+    w_i: &[f32],
+    dgx: &[f32],
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let g = dgx.len().checked_div(rows).unwrap_or(0);
+    let mut dx = vec![0.0f32; rows * d_in];
+    // ∂x = dgx W_iᵀ: W_iᵀ element (i = gate column, j = input) is w_i[j * g + i].
+    matmul(
+        rows,
+        d_in,
+        g,
+        &mut dx,
+        false,
+        View {
+            data: dgx,
+            rs: g,
+            cs: 1,
+        },
+        View {
+            data: w_i,
+            rs: 1,
+            cs: g,
+        },
+    );
+    // ∂W_i = xᵀ dgx.
+    let mut dw = vec![0.0f32; d_in * g];
+    matmul(
+        d_in,
+        g,
+        rows,
+        &mut dw,
+        false,
+        View {
+            data: x,
+            rs: 1,
+            cs: d_in,
+        },
+        View {
+            data: dgx,
+            rs: g,
+            cs: 1,
+        },
+    );
+    let mut db = vec![0.0f32; g];
+    for row in dgx.chunks_exact(g.max(1)) {
+        for (a, v) in db.iter_mut().zip(row) {
+            *a += v;
+        }
+    }
+    (dx, dw, db)
+}
+
 /// Gradients of one fused GRU call.
 #[derive(Clone, Debug)]
 pub struct GruGrads {
@@ -530,6 +610,47 @@ mod tests {
         check("gx", &gx, &grads.gx, &|p| loss(d, p, &w, &bias, &c));
         check("w_h", &w, &grads.w_h, &|p| loss(d, &gx, p, &bias, &c));
         check("b_h", &bias, &grads.b_h, &|p| loss(d, &gx, &w, p, &c));
+    }
+
+    #[test]
+    fn input_projection_backward_matches_finite_differences() {
+        let (rows, d_in, g) = (7, 5, 6);
+        let mut s = 11u64;
+        let x = rand_vec(rows * d_in, 1.0, &mut s);
+        let w = rand_vec(d_in * g, 1.0, &mut s);
+        let b = rand_vec(g, 1.0, &mut s);
+        let c = rand_vec(rows * g, 1.0, &mut s);
+        let f = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
+            input_projection(rows, d_in, x, w, b)
+                .iter()
+                .zip(&c)
+                .map(|(a, c)| (*a as f64) * (*c as f64))
+                .sum()
+        };
+        let (dx, dw, db) = input_projection_backward(rows, d_in, &x, &w, &c);
+        let eps = 1e-2f32;
+        let num = |base: &[f32], i: usize, which: usize| {
+            let mut p = base.to_vec();
+            p[i] += eps;
+            let up = match which {
+                0 => f(&p, &w, &b),
+                1 => f(&x, &p, &b),
+                _ => f(&x, &w, &p),
+            };
+            p[i] -= 2.0 * eps;
+            let dn = match which {
+                0 => f(&p, &w, &b),
+                1 => f(&x, &p, &b),
+                _ => f(&x, &w, &p),
+            };
+            (up - dn) / (2.0 * eps as f64)
+        };
+        for (which, (base, an)) in [(&x, &dx), (&w, &dw), (&b, &db)].into_iter().enumerate() {
+            for i in 0..base.len() {
+                let n = num(base, i, which);
+                assert!((n - an[i] as f64).abs() < 1e-3 * (1.0 + n.abs()), "{which}[{i}]");
+            }
+        }
     }
 
     #[test]

@@ -3,6 +3,11 @@
 //! `+ 1e-5 Σ_layers (||B_P||² + ||B_E||² + ||B_PE||²)` (PhaseLoRA family; the public code has no
 //! such term: set `reg_weight = 0` to follow it) `+` LoRA-SP's auxiliary losses. P̂ and Ê are not
 //! detached, so the flow loss also trains the router.
+//!
+//! The L2 term is not built into the autodiff graph: [`compute_loss`] returns the data terms and
+//! the trainer applies the L2 term through the optimizer as its exact gradient `2λB`, added before
+//! clipping ([`crate::optim::L2Penalty`]), and adds its value to the reported loss. The update is
+//! the same as with the term in the graph (tested), without ~250 graph nodes per step.
 
 use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
@@ -37,6 +42,20 @@ pub fn huber(pred: Tensor<1>, target: Tensor<1>, delta: f32) -> Tensor<1> {
 /// Binary cross-entropy from logits, averaged: `softplus(l) − y l`.
 pub fn bce_with_logits(logit: Tensor<1>, target: Tensor<1>) -> Tensor<1> {
     (softplus(logit.clone(), 1.0) - logit.mul(target)).mean()
+}
+
+/// Whether a parameter path is a PhaseLoRA descriptor factor (`B_P`, `B_E`, `B_PE`): the
+/// parameters of the L2 term.
+pub fn is_descriptor_factor_path(path: &str) -> bool {
+    path.ends_with(".lora_bp") || path.ends_with(".lora_be") || path.ends_with(".lora_bpe")
+}
+
+/// The L2 term of the loss as an optimizer penalty (`None` when `reg_weight` is 0).
+pub fn descriptor_penalty(tc: &TrainConfig) -> Option<crate::optim::L2Penalty> {
+    (tc.reg_weight != 0.0).then_some(crate::optim::L2Penalty {
+        weight: tc.reg_weight,
+        select: is_descriptor_factor_path,
+    })
 }
 
 /// Sum of `||B_P||² + ||B_E||² + ||B_PE||²` over the expert's PhaseLoRA layers.
@@ -151,11 +170,7 @@ pub fn compute_loss(
         lp = Some(p_loss);
         le = Some(e_loss);
     }
-    if tc.reg_weight > 0.0
-        && let Some(r) = descriptor_regulariser(model)
-    {
-        total = total + r.mul_scalar(tc.reg_weight);
-    }
+    let _ = tc.reg_weight; // applied by the optimizer (see the module docs)
     if let Some(aux) = ctx.aux.take() {
         total = total + aux;
     }

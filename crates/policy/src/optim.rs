@@ -70,6 +70,28 @@ struct FlatMoments {
     layout: Vec<(String, usize)>,
     m: Tensor<1>,
     v: Tensor<1>,
+    /// Per-element L2 gradient coefficients `2λ` (0 off the selected parameters), by `λ`.
+    l2: Option<(f32, Tensor<1>)>,
+}
+
+/// An L2 penalty `λ Σ ||θ||²` over selected parameters, applied by the optimizer as its exact
+/// gradient `2λθ`, added to the loss gradient before clipping (the same update as having the
+/// penalty in the loss, without ~3 autodiff nodes per penalised tensor).
+#[derive(Clone, Copy, Debug)]
+pub struct L2Penalty {
+    /// `λ`.
+    pub weight: f32,
+    /// Which parameter paths it covers.
+    pub select: fn(&str) -> bool,
+}
+
+/// What one optimizer step reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepReport {
+    /// Pre-clip global gradient norm (the L2 gradient included).
+    pub grad_norm: f32,
+    /// Value `λ Σ ||θ||²` of the L2 penalty before the update (0 without one).
+    pub l2_value: f32,
 }
 
 impl FlatMoments {
@@ -178,6 +200,21 @@ impl ParamFn for WriteBack {
     }
 }
 
+/// `2λ` on the elements of selected parameters, 0 elsewhere, over `layout`.
+fn l2_coefficients(
+    layout: &[(String, usize)],
+    p: L2Penalty,
+    device: &burn::tensor::Device,
+) -> Tensor<1> {
+    let mut c = Vec::with_capacity(layout.iter().map(|(_, n)| n).sum());
+    for (path, n) in layout {
+        let v = if (p.select)(path) { 2.0 * p.weight } else { 0.0 };
+        c.extend(std::iter::repeat_n(v, *n));
+    }
+    let n = c.len();
+    Tensor::from_data(TensorData::new(c, [n]), device)
+}
+
 impl AdamW {
     /// A fresh optimizer.
     pub fn new(settings: AdamWSettings) -> Self {
@@ -189,17 +226,18 @@ impl AdamW {
         }
     }
 
-    /// Moments of `layout`, end to end: those of the last step when the trainable set is the
-    /// same, otherwise re-assembled (zeros for parameters without moments yet, which gives the
-    /// first-step moments `(1 − β) g` exactly).
+    /// Moments of `layout`, end to end (and the cached L2 coefficients): those of the last step
+    /// when the trainable set is the same, otherwise re-assembled (zeros for parameters without
+    /// moments yet, which gives the first-step moments `(1 − β) g` exactly).
+    #[allow(clippy::type_complexity)]
     fn moments_for(
         &mut self,
         layout: &[(String, usize)],
         device: &burn::tensor::Device,
-    ) -> (Tensor<1>, Tensor<1>) {
+    ) -> (Tensor<1>, Tensor<1>, Option<(f32, Tensor<1>)>) {
         if let Some(f) = self.flat.take() {
             if f.layout == layout {
-                return (f.m, f.v);
+                return (f.m, f.v, f.l2);
             }
             self.parked.extend(f.split());
         }
@@ -212,30 +250,39 @@ impl AdamW {
             ms.push(m);
             vs.push(v);
         }
-        (Tensor::cat(ms, 0), Tensor::cat(vs, 0))
+        (Tensor::cat(ms, 0), Tensor::cat(vs, 0), None)
     }
 
     /// One update of every trainable parameter of `m` that has a gradient. Returns the updated
     /// module and the pre-clip global gradient norm.
     pub fn step<M: Module>(&mut self, m: M, grads: &Gradients, lr: f64) -> (M, f32) {
+        let (m, r) = self.step_with_l2(m, grads, lr, None);
+        (m, r.grad_norm)
+    }
+
+    /// [`step`](Self::step) with an optional L2 penalty applied as its gradient.
+    pub fn step_with_l2<M: Module>(
+        &mut self,
+        m: M,
+        grads: &Gradients,
+        lr: f64,
+        l2: Option<L2Penalty>,
+    ) -> (M, StepReport) {
         let g = collect_grads(&m, grads);
         self.steps += 1;
         if g.is_empty() {
-            return (m, 0.0);
+            return (
+                m,
+                StepReport {
+                    grad_norm: 0.0,
+                    l2_value: 0.0,
+                },
+            );
         }
         let layout: Vec<(String, usize)> =
             g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
         let grad = Tensor::cat(g.values().cloned().collect(), 0);
         let device = grad.device();
-        let norm = norm_of(&grad);
-        let s = self.settings.clone();
-        let clip = if s.clip_norm > 0.0 && norm > s.clip_norm {
-            s.clip_norm / (norm + 1e-6)
-        } else {
-            1.0
-        };
-        let t = self.steps as i32;
-        let lr = lr as f32;
         let mut vc = ValueCollector {
             wanted: &g,
             stack: Vec::new(),
@@ -246,12 +293,41 @@ impl AdamW {
             layout.iter().map(|(p, _)| vc.out[p].clone()).collect(),
             0,
         );
+        let (m0, v0, l2_cached) = self.moments_for(&layout, &device);
+        let mut l2_keep = None;
+        let mut l2_value = 0.0;
+        let grad = match l2.filter(|p| p.weight != 0.0) {
+            Some(p) => {
+                let coef = match l2_cached {
+                    Some((w, c)) if w == p.weight => c,
+                    _ => l2_coefficients(&layout, p, &device),
+                };
+                let wv = coef.clone().mul(values.clone());
+                // λ Σ θ² = ½ Σ (2λθ) θ
+                l2_value = 0.5
+                    * crate::model_io::host_vec(wv.clone().mul(values.clone()).sum())
+                        .first()
+                        .copied()
+                        .unwrap_or(f32::NAN);
+                l2_keep = Some((p.weight, coef));
+                grad + wv
+            }
+            None => grad,
+        };
+        let norm = norm_of(&grad);
+        let s = self.settings.clone();
+        let clip = if s.clip_norm > 0.0 && norm > s.clip_norm {
+            s.clip_norm / (norm + 1e-6)
+        } else {
+            1.0
+        };
+        let t = self.steps as i32;
+        let lr = lr as f32;
         let grad = if clip != 1.0 {
             grad.mul_scalar(clip)
         } else {
             grad
         };
-        let (m0, v0) = self.moments_for(&layout, &device);
         let mo = m0.mul_scalar(s.beta1) + grad.clone().mul_scalar(1.0 - s.beta1);
         let vo = v0.mul_scalar(s.beta2) + grad.square().mul_scalar(1.0 - s.beta2);
         let mhat = mo.clone().div_scalar(1.0 - s.beta1.powi(t));
@@ -271,9 +347,16 @@ impl AdamW {
             layout,
             m: mo,
             v: vo,
+            l2: l2_keep,
         });
         let m = m.map(&mut PathMapper::new(WriteBack { values: pieces }));
-        (m, norm)
+        (
+            m,
+            StepReport {
+                grad_norm: norm,
+                l2_value,
+            },
+        )
     }
 
     /// Every parameter's moments by path.

@@ -123,14 +123,20 @@ impl Gru {
     /// Last hidden state of `x: [b, t, d_in]` → `[b, h]`: the fused recurrence
     /// ([`crate::gru_op`]) on the CPU backend, the composed ops elsewhere.
     pub fn last_state(&self, x: Tensor<3>) -> Tensor<2> {
-        let gx = self.input.forward(x); // [b, t, 3h], input projection of all steps at once
-        if let Some(b_h) = &self.hidden.bias
-            && let Some(h) =
-                crate::gru_op::fused_last_state(gx.clone(), self.hidden.weight.val(), b_h.val())
+        if let (Some(b_i), Some(b_h)) = (&self.input.bias, &self.hidden.bias)
+            && crate::gru_op::is_flex(&x.device())
+            && let Some(h) = crate::gru_op::fused_last_state(
+                x.clone(),
+                self.input.weight.val(),
+                b_i.val(),
+                self.hidden.weight.val(),
+                b_h.val(),
+            )
         {
             return h;
         }
-        self.last_state_composed(gx)
+        // [b, t, 3h], input projection of all steps at once
+        self.last_state_composed(self.input.forward(x))
     }
 
     /// The recurrence as composed tensor ops (any backend), from the input projection `gx`.
@@ -336,13 +342,10 @@ mod tests {
         let x = rng.normal_tensor([b, t, d], 1.0, &dev).require_grad();
         let c = rng.normal_tensor([b, h], 1.0, &dev);
         let run = |fused: bool| {
-            let gx = gru.input.forward(x.clone());
             let out = if fused {
-                let bias = gru.hidden.bias.as_ref().unwrap().val();
-                crate::gru_op::fused_last_state(gx, gru.hidden.weight.val(), bias)
-                    .expect("flex device")
+                gru.last_state(x.clone())
             } else {
-                gru.last_state_composed(gx)
+                gru.last_state_composed(gru.input.forward(x.clone()))
             };
             let grads = out.clone().mul(c.clone()).sum().backward();
             let g = |t: Tensor<2>| host_vec(t.grad(&grads).expect("gradient"));
@@ -350,6 +353,15 @@ mod tests {
                 host_vec(out),
                 host_vec(x.grad(&grads).expect("x gradient")),
                 g(gru.input.weight.val()),
+                host_vec(
+                    gru.input
+                        .bias
+                        .as_ref()
+                        .unwrap()
+                        .val()
+                        .grad(&grads)
+                        .expect("input bias gradient"),
+                ),
                 g(gru.hidden.weight.val()),
                 host_vec(
                     gru.hidden
@@ -372,9 +384,10 @@ mod tests {
         close("h", &f.0, &c_.0);
         close("dx", &f.1, &c_.1);
         close("dW_i", &f.2, &c_.2);
-        close("dW_h", &f.3, &c_.3);
-        close("db_h", &f.4, &c_.4);
+        close("db_i", &f.3, &c_.3);
+        close("dW_h", &f.4, &c_.4);
+        close("db_h", &f.5, &c_.5);
         // Bitwise repeatable.
-        assert_eq!(run(true).3, f.3);
+        assert_eq!(run(true).4, f.4);
     }
 }

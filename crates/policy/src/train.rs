@@ -190,10 +190,12 @@ impl Trainer {
         let grads = parts.total.backward();
         let lr = learning_rate(self.step, self.train.lr, self.train.warmup);
         let model = self.model.clone();
-        let (model, grad_norm) = self.opt.step(model, &grads, lr);
+        let penalty = crate::loss::descriptor_penalty(&self.train);
+        let (model, report) = self.opt.step_with_l2(model, &grads, lr, penalty);
+        let grad_norm = report.grad_norm;
         self.model = model;
         self.step += 1;
-        let loss = scalar(parts.total);
+        let loss = scalar(parts.total) + report.l2_value;
         if !loss.is_finite() {
             return Err(PolicyError::config(
                 "lr",

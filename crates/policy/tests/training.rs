@@ -244,3 +244,64 @@ fn checkpoint_roundtrip_is_bitwise_and_resume_equals_uninterrupted() {
         .to_string();
     assert!(err.contains("tokenizer.json"), "{err}");
 }
+
+/// The L2 term of eq. 12 applied by the optimizer (its gradient `2λB`, before clipping) gives the
+/// same update as the term built into the loss graph, and reports the same value.
+#[test]
+fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
+    use phaselora_policy::loss::{descriptor_penalty, descriptor_regulariser};
+    use phaselora_policy::optim::AdamW;
+    let (_d, set) = synth("l2", 3, 10);
+    let dev = Device::flex().autodiff();
+    let cfg = with_adapter(&tiny(&set), AdapterKind::Phaselora);
+    let base = VlaModel::new(&tiny(&set), 1, &dev);
+    let trainer = Trainer::finetune(base, cfg.clone(), tc(1, 1e-3), &dev).unwrap();
+    let model = trainer
+        .model
+        .clone()
+        .map(&mut PathMapper::new(Randomise(SeededRng::new(9))));
+    let idx: Vec<(usize, usize)> = (0..4).map(|i| set.index[i * 3]).collect();
+    let batch = set.batch(&cfg, &idx, None, &dev).unwrap();
+    // A large λ so that the term visibly moves the update.
+    let mut tcfg = tc(1, 1e-2);
+    tcfg.reg_weight = 0.5;
+    let in_graph = {
+        let parts = compute_loss(&model, &cfg, &tcfg, &batch, &mut SeededRng::new(2));
+        let reg = descriptor_regulariser(&model).unwrap().mul_scalar(tcfg.reg_weight);
+        let reg_value = host_vec(reg.clone())[0];
+        let mut opt = AdamW::new(tcfg.adamw.clone());
+        let (m, _) = opt.step(model.clone(), &(parts.total + reg).backward(), tcfg.lr);
+        (param_data(&m), reg_value)
+    };
+    let run = |penalty| {
+        let parts = compute_loss(&model, &cfg, &tcfg, &batch, &mut SeededRng::new(2));
+        let mut opt = AdamW::new(tcfg.adamw.clone());
+        let (m, report) =
+            opt.step_with_l2(model.clone(), &parts.total.backward(), tcfg.lr, penalty);
+        (param_data(&m), report.l2_value)
+    };
+    let (by_opt, l2_value) = run(descriptor_penalty(&tcfg));
+    let (without, _) = run(None);
+    assert!(
+        (l2_value - in_graph.1).abs() <= 1e-5 * in_graph.1.abs(),
+        "{l2_value} vs {}",
+        in_graph.1
+    );
+    let floats = |d: &burn::tensor::TensorData| d.try_to_vec::<f32>().unwrap();
+    let (mut max_diff, mut max_effect) = (0.0f32, 0.0f32);
+    for (p, d) in &in_graph.0 {
+        for ((a, b), c) in floats(d)
+            .iter()
+            .zip(floats(&by_opt[p]))
+            .zip(floats(&without[p]))
+        {
+            max_diff = max_diff.max((a - b).abs());
+            max_effect = max_effect.max((a - c).abs());
+        }
+    }
+    assert!(max_effect > 1e-4, "the penalty did not change the update ({max_effect})");
+    assert!(
+        max_diff < 1e-6,
+        "optimizer L2 differs from the in-graph term by {max_diff} (effect {max_effect})"
+    );
+}
