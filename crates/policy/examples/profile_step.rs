@@ -1,18 +1,26 @@
 //! Phase breakdown of one training step and one inference chunk (development aid).
-use phaselora_policy::adapters::{AdapterKind, AdapterSettings, AdapterCtx};
+use burn::tensor::Device;
+use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::tokenizer::Tokenizer;
 use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
 use phaselora_policy::weak_targets::WeakTargetConfig;
-use burn::tensor::Device;
 use std::time::Instant;
 
-fn med(mut v: Vec<f64>) -> f64 { v.sort_by(|a, b| a.total_cmp(b)); v[v.len() / 2] }
+fn med(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
 
 fn main() -> anyhow::Result<()> {
     let tmp = std::env::temp_dir().join(format!("profile_step_{}", std::process::id()));
-    let cfg_s = dataset::SynthConfig { episodes: 4, steps: 40, image_size: 32, ..Default::default() };
+    let cfg_s = dataset::SynthConfig {
+        episodes: 4,
+        steps: 40,
+        image_size: 32,
+        ..Default::default()
+    };
     dataset::generate(&tmp, &cfg_s)?;
     let ds = EpisodeDataset::open(&tmp)?;
     let tok = Tokenizer::for_dataset(&ds);
@@ -21,17 +29,34 @@ fn main() -> anyhow::Result<()> {
     let mut base = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
     base.max_text_len = tok.max_len;
     let ad = Device::flex().autodiff();
-    let idx: Vec<(usize, usize)> = (0..32).map(|i| set.index[(i * 7) % set.index.len()]).collect();
+    let idx: Vec<(usize, usize)> = (0..32)
+        .map(|i| set.index[(i * 7) % set.index.len()])
+        .collect();
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
-    if names.is_empty() { kernel_timing(); router_timing(); }
+    if names.is_empty() {
+        kernel_timing();
+        router_timing();
+        infer_timing()?;
+    }
     for name in &names {
-        let (name_k, noreg) = match name.strip_suffix("_noreg") { Some(n) => (n.to_string(), true), None => (name.clone(), false) };
+        let (name_k, noreg) = match name.strip_suffix("_noreg") {
+            Some(n) => (n.to_string(), true),
+            None => (name.clone(), false),
+        };
         let kind = AdapterKind::parse(&name_k).unwrap();
         let mut cfg = base.clone();
         cfg.adapter = Some(AdapterSettings::new(kind, 8, 16));
-        let mut tc = TrainConfig { batch_size: 32, augment: false, warmup: 0, lr: 1e-4, ..TrainConfig::default() };
-        if noreg { tc.reg_weight = 0.0; }
+        let mut tc = TrainConfig {
+            batch_size: 32,
+            augment: false,
+            warmup: 0,
+            lr: 1e-4,
+            ..TrainConfig::default()
+        };
+        if noreg {
+            tc.reg_weight = 0.0;
+        }
         let mut tr = Trainer::finetune(VlaModel::new(&base, 0, &ad), cfg.clone(), tc.clone(), &ad)?;
         let (mut f, mut b, mut o, mut r, mut rb) = (vec![], vec![], vec![], vec![], vec![]);
         for run in 0..8 {
@@ -53,7 +78,14 @@ fn main() -> anyhow::Result<()> {
             let cache = tr.model.encode_prefix(&batch.input, &mut ctx);
             let t_enc = t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
-            let d = descriptors(&tr.model, &tr.cfg, &cache, &batch.input, &mut tr.rng, true);
+            let d = descriptors(
+                &tr.model,
+                &tr.cfg,
+                &cache.embeddings,
+                &batch.input,
+                &mut tr.rng,
+                true,
+            );
             let (t4, t5) = if let Some((d, true)) = d {
                 let s = d.p.clone().sum() + d.e.clone().sum();
                 let _ = phaselora_policy::model_io::host_vec(s.clone());
@@ -61,11 +93,26 @@ fn main() -> anyhow::Result<()> {
                 let t = Instant::now();
                 let _g = s.backward();
                 (t4, t.elapsed().as_secs_f64() * 1e3)
-            } else { (0.0, 0.0) };
+            } else {
+                (0.0, 0.0)
+            };
             let _ = t_enc;
-            if run > 0 { f.push(t1); b.push(t2); o.push(t3); r.push(t4); rb.push(t5); }
+            if run > 0 {
+                f.push(t1);
+                b.push(t2);
+                o.push(t3);
+                r.push(t4);
+                rb.push(t5);
+            }
         }
-        println!("{name:<20} fwd {:7.1}  bwd {:7.1}  opt {:7.1}  | router fwd {:6.1} router(+enc) bwd {:6.1}", med(f), med(b), med(o), med(r), med(rb));
+        println!(
+            "{name:<20} fwd {:7.1}  bwd {:7.1}  opt {:7.1}  | router fwd {:6.1} router(+enc) bwd {:6.1}",
+            med(f),
+            med(b),
+            med(o),
+            med(r),
+            med(rb)
+        );
     }
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(())
@@ -74,9 +121,17 @@ fn main() -> anyhow::Result<()> {
 #[allow(dead_code)]
 pub fn kernel_timing() {
     use phaselora_policy::gru_kernel::{self, GruDims};
-    let d = GruDims { batch: 32, steps: 30, hidden: 128 };
-    let gx: Vec<f32> = (0..32 * 30 * 384).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
-    let w: Vec<f32> = (0..128 * 384).map(|i| ((i * 104729) % 1000) as f32 / 10000.0 - 0.05).collect();
+    let d = GruDims {
+        batch: 32,
+        steps: 30,
+        hidden: 128,
+    };
+    let gx: Vec<f32> = (0..32 * 30 * 384)
+        .map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5)
+        .collect();
+    let w: Vec<f32> = (0..128 * 384)
+        .map(|i| ((i * 104729) % 1000) as f32 / 10000.0 - 0.05)
+        .collect();
     let b = vec![0.01f32; 384];
     let dh = vec![0.1f32; 32 * 128];
     let (mut f, mut bw) = (vec![], vec![]);
@@ -93,9 +148,9 @@ pub fn kernel_timing() {
 
 #[allow(dead_code)]
 pub fn router_timing() {
-    use phaselora_policy::router::Router;
-    use phaselora_policy::rng::SeededRng;
     use phaselora_policy::model_io::host_vec;
+    use phaselora_policy::rng::SeededRng;
+    use phaselora_policy::router::Router;
     let dev = Device::flex().autodiff();
     let mut rng = SeededRng::new(0);
     let router = Router::new(128, None, 128, &mut rng, &dev);
@@ -123,5 +178,155 @@ pub fn router_timing() {
         let _ = host_vec(y.slice([0..1, 0..1, 0..1]).reshape([1]));
         e.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    println!("router fwd {:.2} bwd {:.2} | gru fwd {:.2} bwd {:.2} | action_proj {:.2}", med(a), med(b), med(c), med(d), med(e));
+    println!(
+        "router fwd {:.2} bwd {:.2} | gru fwd {:.2} bwd {:.2} | action_proj {:.2}",
+        med(a),
+        med(b),
+        med(c),
+        med(d),
+        med(e)
+    );
+}
+
+#[allow(dead_code)]
+pub fn infer_timing() -> anyhow::Result<()> {
+    use phaselora_policy::adapters::Route;
+    use phaselora_policy::model_io::host_vec;
+    use phaselora_policy::rng::SeededRng;
+    let tmp = std::env::temp_dir().join(format!("profile_inf_{}", std::process::id()));
+    let cfg_s = dataset::SynthConfig {
+        episodes: 2,
+        steps: 20,
+        image_size: 32,
+        ..Default::default()
+    };
+    dataset::generate(&tmp, &cfg_s)?;
+    let ds = EpisodeDataset::open(&tmp)?;
+    let tok = Tokenizer::for_dataset(&ds);
+    let norm = TrainingSet::compute_stats(&ds)?;
+    let set = TrainingSet::new(ds, norm, tok.clone(), &WeakTargetConfig::default())?;
+    let mut cfg = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
+    cfg.max_text_len = tok.max_len;
+    cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
+    let dev = Device::flex();
+    let model = phaselora_policy::merge::merge_static(
+        VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev),
+    );
+    let batch = set.batch(&cfg, &[(0, 3)], None, &dev)?;
+    let mut rng = SeededRng::new(0);
+    let (mut a, mut b, mut c, mut d, mut e, mut f) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    for _ in 0..30 {
+        let t = Instant::now();
+        let emb = model.embed_prefix(&batch.input);
+        let mut ctx = AdapterCtx::plain(true);
+        let cache = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
+        let _ = host_vec(
+            cache.kv[3]
+                .0
+                .clone()
+                .slice([0..1, 0..1, 0..1, 0..1])
+                .reshape([1]),
+        );
+        a.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let (dd, _) = descriptors(&model, &cfg, &emb, &batch.input, &mut rng, false).unwrap();
+        let _ = host_vec(dd.p.clone());
+        b.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
+        let m = phaselora_policy::merge::merge_route(&model, &route);
+        let _ = host_vec(
+            m.expert_layers[3]
+                .proj
+                .down
+                .weight
+                .val()
+                .slice([0..1, 0..1])
+                .reshape([1]),
+        );
+        c.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let mut ctx = AdapterCtx::plain(true);
+        let _ = host_vec(m.sample(
+            &cache,
+            rng.normal_tensor([1, 10, 7], 1.0, &dev),
+            10,
+            &mut ctx,
+        ));
+        d.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let (x, y) = rayon::join(
+            || {
+                let mut ctx = AdapterCtx::plain(true);
+                let c = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
+                host_vec(
+                    c.kv[3]
+                        .0
+                        .clone()
+                        .slice([0..1, 0..1, 0..1, 0..1])
+                        .reshape([1]),
+                )
+            },
+            || {
+                let mut r2 = SeededRng::new(1);
+                let (dd, _) =
+                    descriptors(&model, &cfg, &emb, &batch.input, &mut r2, false).unwrap();
+                let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
+                let m = phaselora_policy::merge::merge_route(&model, &route);
+                host_vec(
+                    m.expert_layers[3]
+                        .proj
+                        .down
+                        .weight
+                        .val()
+                        .slice([0..1, 0..1])
+                        .reshape([1]),
+                )
+            },
+        );
+        let _ = (x, y);
+        e.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        std::thread::scope(|sc| {
+            let hnd = sc.spawn(|| {
+                let mut r2 = SeededRng::new(1);
+                let (dd, _) =
+                    descriptors(&model, &cfg, &emb, &batch.input, &mut r2, false).unwrap();
+                let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
+                let m = phaselora_policy::merge::merge_route(&model, &route);
+                host_vec(
+                    m.expert_layers[3]
+                        .proj
+                        .down
+                        .weight
+                        .val()
+                        .slice([0..1, 0..1])
+                        .reshape([1]),
+                )
+            });
+            let mut ctx = AdapterCtx::plain(true);
+            let c = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
+            let _ = host_vec(
+                c.kv[3]
+                    .0
+                    .clone()
+                    .slice([0..1, 0..1, 0..1, 0..1])
+                    .reshape([1]),
+            );
+            let _ = hnd.join();
+        });
+        f.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "prefix {:.3} router {:.3} merge {:.3} sample {:.3} | joined prefix||router+merge {:.3} scoped {:.3}",
+        med(a),
+        med(b),
+        med(c),
+        med(d),
+        med(e),
+        med(f)
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
 }

@@ -10,67 +10,7 @@
 //!
 //! Layouts (row-major): `gx: [b, t, 3h]`, `w_h: [h, 3h]` (Burn's `y = x W` layout), `b_h: [3h]`.
 
-use gemm::Parallelism;
-
-/// Multiply-adds above which a product is split over threads (the flex backend's threshold).
-const PARALLEL_MACS: usize = 192 * 192 * 192;
-
-/// Row-major matrix views for [`matmul`]: element `(i, j)` of a view is at
-/// `i * row_stride + j * col_stride`.
-#[derive(Clone, Copy)]
-struct View<'a> {
-    data: &'a [f32],
-    rs: usize,
-    cs: usize,
-}
-
-/// `c[m×n] (row-major) = (accumulate ? c : 0) + a[m×k] b[k×n]`.
-fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], accumulate: bool, a: View, b: View) {
-    assert!(c.len() >= m * n, "matmul: output too small");
-    if m == 0 || n == 0 {
-        return;
-    }
-    if k == 0 {
-        if !accumulate {
-            c[..m * n].fill(0.0);
-        }
-        return;
-    }
-    let last = |v: &View, rows: usize, cols: usize| (rows - 1) * v.rs + (cols - 1) * v.cs;
-    assert!(last(&a, m, k) < a.data.len(), "matmul: lhs out of bounds");
-    assert!(last(&b, k, n) < b.data.len(), "matmul: rhs out of bounds");
-    let par = if m * n * k >= PARALLEL_MACS {
-        Parallelism::Rayon(0)
-    } else {
-        Parallelism::None
-    };
-    // SAFETY: every index the kernel touches is inside the slices (checked above: the largest
-    // offset of each view is in bounds and strides are non-negative), `c` is exclusively borrowed
-    // and does not alias `a` or `b`.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            c.as_mut_ptr(),
-            1,
-            n as isize,
-            accumulate,
-            a.data.as_ptr(),
-            a.cs as isize,
-            a.rs as isize,
-            b.data.as_ptr(),
-            b.cs as isize,
-            b.rs as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            par,
-        );
-    }
-}
+use crate::host_gemm::{View, matmul};
 
 /// Samples per independent work item. Fixed (not derived from the thread count), so results are
 /// bitwise the same on any number of threads.
@@ -530,15 +470,17 @@ pub fn backward(d: GruDims, tape: &GruTape, w_h: &[f32], dh_last: &[f32]) -> Gru
             b_h: vec![0.0; g],
         };
     }
-    assert_eq!(tape.chunks.len(), b.div_ceil(CHUNK), "gru backward: tape shape");
+    assert_eq!(
+        tape.chunks.len(),
+        b.div_ceil(CHUNK),
+        "gru backward: tape shape"
+    );
     let isa = isa();
     let parts: Vec<(Vec<f32>, Vec<f32>)> = dgx
         .par_chunks_mut(CHUNK * t * g)
         .zip(dh_last.par_chunks(CHUNK * h))
         .zip(tape.chunks.par_iter())
-        .map(|((dgx_c, dh_c), tp)| {
-            backward_chunk(dh_c.len() / h, t, h, tp, w_h, dh_c, dgx_c, isa)
-        })
+        .map(|((dgx_c, dh_c), tp)| backward_chunk(dh_c.len() / h, t, h, tp, w_h, dh_c, dgx_c, isa))
         .collect();
     let mut parts = parts.into_iter();
     let (mut dw, mut db) = parts.next().expect("at least one chunk");
@@ -571,7 +513,10 @@ mod tests {
     /// Loss `Σ c ⊙ h_T` for a fixed random `c`, in f64 for finite differences.
     fn loss(d: GruDims, gx: &[f32], w: &[f32], bias: &[f32], c: &[f32]) -> f64 {
         let (h, _) = forward(d, gx, w, bias, false);
-        h.iter().zip(c).map(|(a, b)| (*a as f64) * (*b as f64)).sum()
+        h.iter()
+            .zip(c)
+            .map(|(a, b)| (*a as f64) * (*b as f64))
+            .sum()
     }
 
     #[test]
@@ -648,7 +593,10 @@ mod tests {
         for (which, (base, an)) in [(&x, &dx), (&w, &dw), (&b, &db)].into_iter().enumerate() {
             for i in 0..base.len() {
                 let n = num(base, i, which);
-                assert!((n - an[i] as f64).abs() < 1e-3 * (1.0 + n.abs()), "{which}[{i}]");
+                assert!(
+                    (n - an[i] as f64).abs() < 1e-3 * (1.0 + n.abs()),
+                    "{which}[{i}]"
+                );
             }
         }
     }

@@ -36,21 +36,33 @@ pub trait GruBackend: Backend {
 fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
     match t.as_slice::<f32>() {
         Some(s) => s.to_vec(),
-        None => t.to_contiguous().as_slice::<f32>().map(<[f32]>::to_vec).unwrap_or_else(|| {
-            t.clone()
-                .into_data()
-                .try_into_vec::<f32>()
-                .expect("fused GRU: f32 tensor")
-        }),
+        None => t
+            .to_contiguous()
+            .as_slice::<f32>()
+            .map(<[f32]>::to_vec)
+            .unwrap_or_else(|| {
+                t.clone()
+                    .into_data()
+                    .try_into_vec::<f32>()
+                    .expect("fused GRU: f32 tensor")
+            }),
     }
 }
 
-fn dims_of(x: &FloatTensor<Flex>, w_i: &FloatTensor<Flex>, w_h: &FloatTensor<Flex>) -> (GruDims, usize) {
+fn dims_of(
+    x: &FloatTensor<Flex>,
+    w_i: &FloatTensor<Flex>,
+    w_h: &FloatTensor<Flex>,
+) -> (GruDims, usize) {
     let s = x.layout().shape();
     let (wi, wh) = (w_i.layout().shape(), w_h.layout().shape());
     assert_eq!(s.num_dims(), 3, "fused GRU: x must be [b, t, d_in]");
     assert_eq!(wh[1], 3 * wh[0], "fused GRU: w_h must be [h, 3h]");
-    assert_eq!((wi[0], wi[1]), (s[2], wh[1]), "fused GRU: w_i must be [d_in, 3h]");
+    assert_eq!(
+        (wi[0], wi[1]),
+        (s[2], wh[1]),
+        "fused GRU: w_i must be [d_in, 3h]"
+    );
     (
         GruDims {
             batch: s[0],
@@ -124,13 +136,8 @@ impl Backward<Flex, 5> for GruBackward {
         let t = &*ops.state.0;
         let (d, g) = (t.d, 3 * t.d.hidden);
         let rec = gru_kernel::backward(d, &t.gru, &t.w_h, &host(&dh));
-        let (dx, dwi, dbi) = gru_kernel::input_projection_backward(
-            d.batch * d.steps,
-            t.d_in,
-            &t.x,
-            &t.w_i,
-            &rec.gx,
-        );
+        let (dx, dwi, dbi) =
+            gru_kernel::input_projection_backward(d.batch * d.steps, t.d_in, &t.x, &t.w_i, &rec.gx);
         let mut put = |id: Option<NodeId>, v, shape| {
             if let Some(id) = id {
                 grads.register::<Flex>(id, from_host(v, shape));
@@ -175,7 +182,10 @@ impl<C: CheckpointStrategy> GruBackend for Autodiff<Flex, C> {
 
 /// Whether `device` runs on the flex CPU backend (with or without autodiff).
 pub fn is_flex(device: &Device) -> bool {
-    matches!(device.as_dispatch().clone().inner(), DispatchDevice::Flex(_))
+    matches!(
+        device.as_dispatch().clone().inner(),
+        DispatchDevice::Flex(_)
+    )
 }
 
 /// The fused GRU (see [`GruBackend`]), or `None` on devices it is not implemented for.
@@ -189,11 +199,13 @@ pub fn fused_last_state(
     if !is_flex(&x.device()) {
         return None;
     }
-    Some(Tensor::from_dispatch(<Dispatch as GruBackend>::gru_last_state(
-        x.into_dispatch(),
-        w_i.into_dispatch(),
-        b_i.into_dispatch(),
-        w_h.into_dispatch(),
-        b_h.into_dispatch(),
-    )))
+    Some(Tensor::from_dispatch(
+        <Dispatch as GruBackend>::gru_last_state(
+            x.into_dispatch(),
+            w_i.into_dispatch(),
+            b_i.into_dispatch(),
+            w_h.into_dispatch(),
+            b_h.into_dispatch(),
+        ),
+    ))
 }

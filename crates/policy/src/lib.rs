@@ -18,6 +18,7 @@ pub mod flow;
 pub mod fsutil;
 pub mod gru_kernel;
 pub mod gru_op;
+pub(crate) mod host_gemm;
 pub mod loss;
 pub mod merge;
 pub mod model;

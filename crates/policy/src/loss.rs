@@ -75,7 +75,7 @@ pub fn descriptor_regulariser(model: &VlaModel) -> Option<Tensor<1>> {
 pub fn descriptors(
     model: &VlaModel,
     cfg: &PolicyConfig,
-    cache: &crate::model::PrefixCache,
+    embeddings: &Tensor<3>,
     input: &crate::model::ModelInput,
     rng: &mut SeededRng,
     train: bool,
@@ -99,7 +99,7 @@ pub fn descriptors(
         ));
     }
     let router = model.router.as_ref()?;
-    let pool = VlaModel::prefix_summary(cache, &input.prefix_valid);
+    let pool = VlaModel::prefix_summary(embeddings, &input.prefix_valid);
     let dropout = (train && cfg.router_dropout > 0.0).then(|| {
         let (t, h) = (cfg.history_len(), cfg.router_hidden);
         let keep = 1.0 - cfg.router_dropout;
@@ -132,7 +132,7 @@ pub fn compute_loss(
     let device = batch.actions.device();
     let mut ctx = AdapterCtx::plain(false);
     let cache = model.encode_prefix(&batch.input, &mut ctx);
-    let desc = descriptors(model, cfg, &cache, &batch.input, rng, true);
+    let desc = descriptors(model, cfg, &cache.embeddings, &batch.input, rng, true);
     let kind = cfg.adapter.as_ref().map(|a| a.kind);
     let reference = cfg
         .adapter

@@ -98,3 +98,94 @@ pub fn merge_route(model: &VlaModel, route: &Route) -> VlaModel {
     }
     m
 }
+
+/// Host copies of the expert's PhaseLoRA layers for a fast per-chunk merge at batch 1 (closed-loop
+/// inference): `W_t = W0 + A ΔB` with `W0 = W + s A B0` precomputed and
+/// `ΔB = s (c_P B_P + c_E B_E + c_PE B_PE)`, one `gemm` per layer instead of ~8 tensor ops.
+/// Equal to [`merge_route`] up to rounding (tested).
+pub struct RouteMerger {
+    layers: Vec<MergeLayer>,
+}
+
+struct MergeLayer {
+    /// `(expert layer, projection)` index.
+    at: (usize, usize),
+    d_in: usize,
+    d_out: usize,
+    rank: usize,
+    w0: Vec<f32>,
+    a: Vec<f32>,
+    /// `s B_P`, `s B_E`, `s B_PE` (absent terms `None`).
+    factors: [Option<Vec<f32>>; 3],
+}
+
+impl RouteMerger {
+    /// Caches the PhaseLoRA layers of `model`; `None` if its expert has other descriptor-dependent
+    /// adapters (the scalar gate) or no PhaseLoRA layer at all.
+    pub fn new(model: &VlaModel) -> Option<Self> {
+        use crate::model_io::host_vec;
+        let mut layers = Vec::new();
+        for (li, l) in model.expert_layers.iter().enumerate() {
+            for (pi, p) in l.proj.all().into_iter().enumerate() {
+                match &p.adapter {
+                    Some(Adapter::PhaseLora(a)) => {
+                        let [d_in, d_out] = p.dims();
+                        let rank = a.lora_a.dims()[1];
+                        let dw = a.lora_a.val().matmul(a.lora_b0.val()).mul_scalar(a.scale);
+                        let scaled = |b: &Option<burn::module::Param<Tensor<2>>>| {
+                            b.as_ref().map(|b| host_vec(b.val().mul_scalar(a.scale)))
+                        };
+                        layers.push(MergeLayer {
+                            at: (li, pi),
+                            d_in,
+                            d_out,
+                            rank,
+                            w0: host_vec(p.weight.val() + dw),
+                            a: host_vec(a.lora_a.val()),
+                            factors: [scaled(&a.lora_bp), scaled(&a.lora_be), scaled(&a.lora_bpe)],
+                        });
+                    }
+                    Some(Adapter::ScalarGate(_)) => return None,
+                    _ => {}
+                }
+            }
+        }
+        (!layers.is_empty()).then_some(Self { layers })
+    }
+
+    /// A copy of `model` with every PhaseLoRA layer merged for coefficients `(c_P, c_E, c_PE)`.
+    pub fn merge(&self, model: &VlaModel, c: [f32; 3]) -> VlaModel {
+        use crate::host_gemm::{View, matmul};
+        let device = model.action_pos.val().device();
+        let mut m = model.clone();
+        for l in &self.layers {
+            let mut db = vec![0.0f32; l.rank * l.d_out];
+            for (f, ck) in l.factors.iter().zip(c) {
+                if let Some(f) = f {
+                    db.iter_mut().zip(f).for_each(|(d, v)| *d += ck * v);
+                }
+            }
+            let mut w = l.w0.clone();
+            matmul(
+                l.d_in,
+                l.d_out,
+                l.rank,
+                &mut w,
+                true,
+                View {
+                    data: &l.a,
+                    rs: l.rank,
+                    cs: 1,
+                },
+                View {
+                    data: &db,
+                    rs: l.d_out,
+                    cs: 1,
+                },
+            );
+            let t = Tensor::from_data(burn::tensor::TensorData::new(w, [l.d_in, l.d_out]), &device);
+            set_weight(m.expert_layers[l.at.0].proj.all_mut()[l.at.1], t);
+        }
+        m
+    }
+}

@@ -208,7 +208,11 @@ fn l2_coefficients(
 ) -> Tensor<1> {
     let mut c = Vec::with_capacity(layout.iter().map(|(_, n)| n).sum());
     for (path, n) in layout {
-        let v = if (p.select)(path) { 2.0 * p.weight } else { 0.0 };
+        let v = if (p.select)(path) {
+            2.0 * p.weight
+        } else {
+            0.0
+        };
         c.extend(std::iter::repeat_n(v, *n));
     }
     let n = c.len();
@@ -289,10 +293,7 @@ impl AdamW {
             out: BTreeMap::new(),
         };
         m.visit(&mut vc);
-        let values = Tensor::cat(
-            layout.iter().map(|(p, _)| vc.out[p].clone()).collect(),
-            0,
-        );
+        let values = Tensor::cat(layout.iter().map(|(p, _)| vc.out[p].clone()).collect(), 0);
         let (m0, v0, l2_cached) = self.moments_for(&layout, &device);
         let mut l2_keep = None;
         let mut l2_value = 0.0;

@@ -47,6 +47,9 @@ pub struct Policy {
     pub history: ActionHistory,
     /// Steps of each chunk that are executed and pushed into the history (5).
     pub execute_steps: usize,
+    /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
+    /// construction: build a new policy, not just a new `model`, after changing weights).
+    merger: Option<crate::merge::RouteMerger>,
     rng: SeededRng,
     device: Device,
 }
@@ -75,6 +78,7 @@ impl Policy {
         device: &Device,
     ) -> Self {
         let model = crate::merge::merge_static(model);
+        let merger = crate::merge::RouteMerger::new(&model);
         let history = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
         let execute_steps = cfg.router_chunk_prefix;
         Self {
@@ -84,6 +88,7 @@ impl Policy {
             tokenizer,
             history,
             execute_steps,
+            merger,
             rng: SeededRng::derived(0, "inference"),
             device: device.clone(),
         }
@@ -123,29 +128,38 @@ impl Policy {
             None,
             &self.device,
         )?;
+        let emb = self.model.embed_prefix(&input);
+        let cache = {
+            let mut ctx = AdapterCtx::plain(true);
+            self.model.encode_embedded(emb.clone(), &input, &mut ctx)
+        };
+        // One (P̂, Ê) per chunk (Sec. 3.2): merge the descriptor-dependent adapters once, then
+        // run the Euler steps on the merged weights.
+        let routed =
+            crate::train::descriptors(&self.model, &self.cfg, &emb, &input, &mut self.rng, false)
+                .and_then(|(d, _)| {
+                    let a = self.cfg.adapter.as_ref()?;
+                    let route =
+                        Route::new(a.kind, d.p.clone(), d.e.clone(), a.reference_route_modes);
+                    let p = crate::model_io::host_vec(d.p).first().copied();
+                    let e = crate::model_io::host_vec(d.e).first().copied();
+                    let merged = match (&self.merger, p, e) {
+                        (Some(mg), Some(p), Some(e)) => mg.merge(
+                            &self.model,
+                            a.kind.route_coefficients(p, e, a.reference_route_modes),
+                        ),
+                        _ => crate::merge::merge_route(&self.model, &route),
+                    };
+                    Some((route, merged, p, e))
+                });
         let mut ctx = AdapterCtx::plain(true);
-        let cache = self.model.encode_prefix(&input, &mut ctx);
-        let desc =
-            crate::train::descriptors(&self.model, &self.cfg, &cache, &input, &mut self.rng, false);
-        let mut p_hat = None;
-        let mut e_hat = None;
-        if let (Some((d, _)), Some(a)) = (&desc, &self.cfg.adapter) {
-            p_hat = crate::model_io::host_vec(d.p.clone()).first().copied();
-            e_hat = crate::model_io::host_vec(d.e.clone()).first().copied();
-            ctx.route = Some(Route::new(
-                a.kind,
-                d.p.clone(),
-                d.e.clone(),
-                a.reference_route_modes,
-            ));
-        }
+        let (mut p_hat, mut e_hat) = (None, None);
+        let merged = routed.map(|(route, merged, p, e)| {
+            ctx.route = Some(route);
+            (p_hat, e_hat) = (p, e);
+            merged
+        });
         let noise = crate::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
-        // One descriptor pair per chunk: merge the descriptor-dependent adapters once, then run
-        // the Euler steps on the merged weights.
-        let merged = ctx
-            .route
-            .as_ref()
-            .map(|r| crate::merge::merge_route(&self.model, r));
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
             noise,

@@ -378,7 +378,10 @@ mod tests {
         let close = |name: &str, a: &[f32], b: &[f32]| {
             assert_eq!(a.len(), b.len(), "{name}");
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                assert!((x - y).abs() < 2e-5 * (1.0 + y.abs()), "{name}[{i}]: {x} vs {y}");
+                assert!(
+                    (x - y).abs() < 2e-5 * (1.0 + y.abs()),
+                    "{name}[{i}]: {x} vs {y}"
+                );
             }
         };
         close("h", &f.0, &c_.0);

@@ -177,6 +177,23 @@ fn route_merge_equals_the_unmerged_forward() {
         let e = Tensor::<1>::from_floats([0.8], &dev);
         let route = Route::new(kind, p, e, false);
         let b = phaselora_policy::merge::merge_route(&model, &route);
+        // The host-side merger used by `Policy` gives the same weights up to rounding.
+        if let Some(mg) = phaselora_policy::merge::RouteMerger::new(&model) {
+            let h = mg.merge(&model, kind.route_coefficients(0.3, 0.8, false));
+            for (lb, lh) in b.expert_layers.iter().zip(&h.expert_layers) {
+                for (pb, ph) in lb.proj.all().iter().zip(lh.proj.all()) {
+                    let (wb, wh) = (host_vec(pb.weight.val()), host_vec(ph.weight.val()));
+                    let d = wb
+                        .iter()
+                        .zip(&wh)
+                        .map(|(x, y)| (x - y).abs())
+                        .fold(0.0f32, f32::max);
+                    assert!(d < 1e-5, "{kind}: host merge differs by {d}");
+                }
+            }
+        } else {
+            assert_eq!(kind, AdapterKind::ScalarGate, "no host merger for {kind}");
+        }
         assert!(
             b.expert_layers
                 .iter()

@@ -147,7 +147,7 @@ fn probe_inference_overhead() {
         let (d, _) = phaselora_policy::train::descriptors(
             &model,
             &cfg,
-            &cache,
+            &cache.embeddings,
             &batch.input,
             &mut rng,
             false,

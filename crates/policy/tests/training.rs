@@ -267,7 +267,9 @@ fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
     tcfg.reg_weight = 0.5;
     let in_graph = {
         let parts = compute_loss(&model, &cfg, &tcfg, &batch, &mut SeededRng::new(2));
-        let reg = descriptor_regulariser(&model).unwrap().mul_scalar(tcfg.reg_weight);
+        let reg = descriptor_regulariser(&model)
+            .unwrap()
+            .mul_scalar(tcfg.reg_weight);
         let reg_value = host_vec(reg.clone())[0];
         let mut opt = AdamW::new(tcfg.adamw.clone());
         let (m, _) = opt.step(model.clone(), &(parts.total + reg).backward(), tcfg.lr);
@@ -299,7 +301,10 @@ fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
             max_effect = max_effect.max((a - c).abs());
         }
     }
-    assert!(max_effect > 1e-4, "the penalty did not change the update ({max_effect})");
+    assert!(
+        max_effect > 1e-4,
+        "the penalty did not change the update ({max_effect})"
+    );
     assert!(
         max_diff < 1e-6,
         "optimizer L2 differs from the in-graph term by {max_diff} (effect {max_effect})"

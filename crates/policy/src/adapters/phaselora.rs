@@ -59,7 +59,11 @@ impl PhaseLoraAdapter {
     pub fn delta(&self, x: Tensor<3>, route: &Route) -> Tensor<3> {
         let h = linear(x, self.lora_a.val(), None);
         let factors: Vec<Tensor<2>> = std::iter::once(&self.lora_b0)
-            .chain([&self.lora_bp, &self.lora_be, &self.lora_bpe].into_iter().flatten())
+            .chain(
+                [&self.lora_bp, &self.lora_be, &self.lora_bpe]
+                    .into_iter()
+                    .flatten(),
+            )
             .map(|b| b.val())
             .collect();
         let out = if factors.len() == 1 {
@@ -71,7 +75,11 @@ impl PhaseLoraAdapter {
                 .expect("PhaseLoRA route carries stacked coefficients");
             let [b, t, r] = h.dims();
             let k = factors.len();
-            assert_eq!(stacked.dims()[2], k, "route terms do not match the adapter's factors");
+            assert_eq!(
+                stacked.dims()[2],
+                k,
+                "route terms do not match the adapter's factors"
+            );
             let hk = h
                 .reshape([b, t, 1, r])
                 .mul(stacked.clone())

@@ -1,7 +1,10 @@
 //! `bench_policy`: training-step time (batch 32) and inference latency per action chunk
 //! (10 Euler steps, batch 1) for every adapter at a preset (default `small`), on the flex CPU
-//! backend unless `--device` says otherwise. Medians over `--runs` (≥ 5) timed runs after one
-//! warm-up; prints a table and ONE JSON object on the last stdout line.
+//! backend unless `--device` says otherwise. Training: medians over `--runs` (≥ 5) steps per
+//! adapter after one warm-up, round-robin over the adapters. Inference: `--runs` bursts of 5
+//! consecutive chunks per adapter (as in a closed-loop rollout, after one warm-up chunk),
+//! round-robin; median over all timed chunks. Prints a table and ONE JSON object on the last
+//! stdout line.
 
 use anyhow::Result;
 use clap::Parser;
@@ -40,6 +43,9 @@ struct Args {
     #[arg(long, default_value_t = 16)]
     expert_rank: usize,
 }
+
+/// Timed chunks per inference burst.
+const INFER_BURST: usize = 5;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -111,17 +117,27 @@ fn main() -> Result<()> {
         let policy = Policy::from_parts(cfg.clone(), model, norm.clone(), tok.clone(), &plain);
         variants.push((name.clone(), trainer, policy, Vec::new(), Vec::new()));
     }
+    // Training steps, round-robin over the variants (run 0 is a warm-up).
     for run in 0..=runs {
-        for (_, trainer, policy, train_ms, infer_ms) in variants.iter_mut() {
+        for (_, trainer, _, train_ms, _) in variants.iter_mut() {
             let t = Instant::now();
             trainer.step_on_batch(&batch_ad)?;
-            let tt = t.elapsed().as_secs_f64() * 1e3;
-            let t = Instant::now();
-            let _ = policy.infer(&obs)?;
-            let it = t.elapsed().as_secs_f64() * 1e3;
             if run > 0 {
-                train_ms.push(tt);
-                infer_ms.push(it);
+                train_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+    }
+    // Inference as in closed-loop control: bursts of consecutive chunks per variant (the first
+    // of each burst is a warm-up), round-robin over the variants.
+    for _ in 0..runs {
+        for (_, _, policy, _, infer_ms) in variants.iter_mut() {
+            policy.reset(0);
+            for k in 0..=INFER_BURST {
+                let t = Instant::now();
+                let _ = policy.infer(&obs)?;
+                if k > 0 {
+                    infer_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                }
             }
         }
     }

@@ -197,6 +197,11 @@ impl VlaModel {
 
     /// Embeds the prefix and runs the prefix transformer, caching keys/values per layer.
     pub fn encode_prefix(&self, input: &ModelInput, ctx: &mut AdapterCtx) -> PrefixCache {
+        self.encode_embedded(self.embed_prefix(input), input, ctx)
+    }
+
+    /// The pre-transformer prefix embeddings `[b, n, d_p]` (image patches, text, optional state).
+    pub fn embed_prefix(&self, input: &ModelInput) -> Tensor<3> {
         let [b, n_img, _] = input.patches.dims();
         let [_, n_txt] = input.tokens.dims();
         let [_, dp] = self.token_embed.dims();
@@ -215,8 +220,17 @@ impl VlaModel {
             let [_, s] = input.state.dims();
             parts.push(sp.forward(input.state.clone().reshape([b, 1, s])));
         }
-        let emb = Tensor::cat(parts, 1);
-        let n = emb.dims()[1];
+        Tensor::cat(parts, 1)
+    }
+
+    /// Runs the prefix transformer over embeddings from [`embed_prefix`](Self::embed_prefix).
+    pub fn encode_embedded(
+        &self,
+        emb: Tensor<3>,
+        input: &ModelInput,
+        ctx: &mut AdapterCtx,
+    ) -> PrefixCache {
+        let [b, n, _] = emb.dims();
         let key_mask = input
             .prefix_valid
             .clone()
@@ -245,11 +259,10 @@ impl VlaModel {
     }
 
     /// Masked mean of the prefix embeddings `[b, d_p]` (router summary).
-    pub fn prefix_summary(cache: &PrefixCache, prefix_valid: &Tensor<2>) -> Tensor<2> {
-        let [b, n, dp] = cache.embeddings.dims();
+    pub fn prefix_summary(embeddings: &Tensor<3>, prefix_valid: &Tensor<2>) -> Tensor<2> {
+        let [b, n, dp] = embeddings.dims();
         let m = prefix_valid.clone().reshape([b, n, 1]);
-        let s = cache
-            .embeddings
+        let s = embeddings
             .clone()
             .mul(m.clone())
             .sum_dim(1)
