@@ -32,7 +32,7 @@ pub fn exp_approx(x: f32) -> f32 {
     p = p * f + 8.333_452e-3;
     p = p * f + 4.166_579_6e-2;
     p = p * f + 1.666_666_5e-1;
-    p = p * f + 5.000_000_1e-1;
+    p = p * f + 0.5;
     let y = p * f * f + f + 1.0;
     y * f32::from_bits(((n as i32 + 127) << 23) as u32)
 }
@@ -373,6 +373,7 @@ pub struct GruGrads {
 }
 
 /// BPTT of one chunk: fills `dgx: [bc, t, 3h]`, returns this chunk's `(∂W_h, ∂b_h)`.
+#[allow(clippy::too_many_arguments)]
 fn backward_chunk(
     bc: usize,
     t: usize,
@@ -591,10 +592,11 @@ mod tests {
             (up - dn) / (2.0 * eps as f64)
         };
         for (which, (base, an)) in [(&x, &dx), (&w, &dw), (&b, &db)].into_iter().enumerate() {
-            for i in 0..base.len() {
+            assert_eq!(base.len(), an.len());
+            for (i, a) in an.iter().enumerate() {
                 let n = num(base, i, which);
                 assert!(
-                    (n - an[i] as f64).abs() < 1e-3 * (1.0 + n.abs()),
+                    (n - *a as f64).abs() < 1e-3 * (1.0 + n.abs()),
                     "{which}[{i}]"
                 );
             }
