@@ -1,4 +1,9 @@
-//! Phase breakdown of one training step and one inference chunk (development aid).
+//! Where the time of a training step and an inference chunk goes (development aid, not a
+//! benchmark: use `bench_policy` for reported numbers).
+//!
+//! `cargo run --release -p phaselora-policy --example profile_step -- lora phaselora` prints the
+//! forward / backward / optimizer split of a batch-32 step per adapter; without arguments it
+//! times the fused GRU kernel, the router, and the pieces of a PhaseLoRA inference chunk.
 use burn::tensor::Device;
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
