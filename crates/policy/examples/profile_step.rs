@@ -219,8 +219,9 @@ pub fn infer_timing() -> anyhow::Result<()> {
     );
     let batch = set.batch(&cfg, &[(0, 3)], None, &dev)?;
     let mut rng = SeededRng::new(0);
-    let (mut a, mut b, mut c, mut d, mut e, mut f) =
-        (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut a, mut b, mut c, mut d, mut e, mut f, mut g) =
+        (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+    let merger = phaselora_policy::merge::RouteMerger::new(&model).expect("phaselora layers");
     for _ in 0..30 {
         let t = Instant::now();
         let emb = model.embed_prefix(&batch.input);
@@ -251,6 +252,18 @@ pub fn infer_timing() -> anyhow::Result<()> {
                 .reshape([1]),
         );
         c.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let hm = merger.merge(&model, [0.3, 0.6, 0.18]);
+        let _ = host_vec(
+            hm.expert_layers[3]
+                .proj
+                .down
+                .weight
+                .val()
+                .slice([0..1, 0..1])
+                .reshape([1]),
+        );
+        g.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
         let mut ctx = AdapterCtx::plain(true);
         let _ = host_vec(m.sample(
@@ -324,10 +337,11 @@ pub fn infer_timing() -> anyhow::Result<()> {
         f.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!(
-        "prefix {:.3} router {:.3} merge {:.3} sample {:.3} | joined prefix||router+merge {:.3} scoped {:.3}",
+        "prefix {:.3} router {:.3} merge {:.3} host merge {:.3} sample {:.3} | joined prefix||router+merge {:.3} scoped {:.3}",
         med(a),
         med(b),
         med(c),
+        med(g),
         med(d),
         med(e),
         med(f)

@@ -170,7 +170,6 @@ pub fn compute_loss(
         lp = Some(p_loss);
         le = Some(e_loss);
     }
-    let _ = tc.reg_weight; // applied by the optimizer (see the module docs)
     if let Some(aux) = ctx.aux.take() {
         total = total + aux;
     }

@@ -116,6 +116,8 @@ struct GradCollector<'a> {
     grads: &'a Gradients,
     stack: Vec<String>,
     out: BTreeMap<String, Tensor<1>>,
+    /// Also collect the current values (flattened, inner backend) of those parameters.
+    values: Option<BTreeMap<String, Tensor<1>>>,
 }
 
 impl ModuleVisitor for GradCollector<'_> {
@@ -131,20 +133,33 @@ impl ModuleVisitor for GradCollector<'_> {
         }
         if let Some(g) = param.val().grad(self.grads) {
             let n = g.shape().num_elements();
-            self.out.insert(self.stack.join("."), g.reshape([n]));
+            let path = self.stack.join(".");
+            if let Some(values) = &mut self.values {
+                values.insert(path.clone(), param.val().inner().reshape([n]));
+            }
+            self.out.insert(path, g.reshape([n]));
         }
     }
 }
 
-/// Gradients of every trainable parameter, flattened, keyed by path.
-pub fn collect_grads<M: Module>(m: &M, grads: &Gradients) -> BTreeMap<String, Tensor<1>> {
+fn collect<M: Module>(
+    m: &M,
+    grads: &Gradients,
+    values: bool,
+) -> (BTreeMap<String, Tensor<1>>, BTreeMap<String, Tensor<1>>) {
     let mut c = GradCollector {
         grads,
         stack: Vec::new(),
         out: BTreeMap::new(),
+        values: values.then(BTreeMap::new),
     };
     m.visit(&mut c);
-    c.out
+    (c.out, c.values.unwrap_or_default())
+}
+
+/// Gradients of every trainable parameter, flattened, keyed by path.
+pub fn collect_grads<M: Module>(m: &M, grads: &Gradients) -> BTreeMap<String, Tensor<1>> {
+    collect(m, grads, false).0
 }
 
 /// Global L2 norm of a gradient set.
@@ -160,30 +175,6 @@ fn norm_of(flat: &Tensor<1>) -> f32 {
         .first()
         .map(|v| v.sqrt())
         .unwrap_or(f32::NAN)
-}
-
-/// Collects the current values (flattened, inner backend) of the parameters in `wanted`.
-struct ValueCollector<'a> {
-    wanted: &'a BTreeMap<String, Tensor<1>>,
-    stack: Vec<String>,
-    out: BTreeMap<String, Tensor<1>>,
-}
-
-impl ModuleVisitor for ValueCollector<'_> {
-    fn enter_module(&mut self, name: &str, _: &str) {
-        self.stack.push(name.to_string());
-    }
-    fn exit_module(&mut self, _: &str, _: &str) {
-        self.stack.pop();
-    }
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let path = self.stack.join(".");
-        if self.wanted.contains_key(&path) {
-            let v = param.val().inner();
-            let n = v.shape().num_elements();
-            self.out.insert(path, v.reshape([n]));
-        }
-    }
 }
 
 /// Writes updated values back (same shapes, same gradient requirement).
@@ -272,7 +263,7 @@ impl AdamW {
         lr: f64,
         l2: Option<L2Penalty>,
     ) -> (M, StepReport) {
-        let g = collect_grads(&m, grads);
+        let (g, vals) = collect(&m, grads, true);
         self.steps += 1;
         if g.is_empty() {
             return (
@@ -287,13 +278,7 @@ impl AdamW {
             g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
         let grad = Tensor::cat(g.values().cloned().collect(), 0);
         let device = grad.device();
-        let mut vc = ValueCollector {
-            wanted: &g,
-            stack: Vec::new(),
-            out: BTreeMap::new(),
-        };
-        m.visit(&mut vc);
-        let values = Tensor::cat(layout.iter().map(|(p, _)| vc.out[p].clone()).collect(), 0);
+        let values = Tensor::cat(layout.iter().map(|(p, _)| vals[p].clone()).collect(), 0);
         let (m0, v0, l2_cached) = self.moments_for(&layout, &device);
         let mut l2_keep = None;
         let mut l2_value = 0.0;
