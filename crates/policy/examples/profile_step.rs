@@ -89,7 +89,7 @@ fn main() -> anyhow::Result<()> {
                 &cache.embeddings,
                 &batch.input,
                 &mut tr.rng,
-                true,
+                std::env::var_os("NO_DROPOUT").is_none(),
             );
             let (t4, t5) = if let Some((d, true)) = d {
                 let s = d.p.clone().sum() + d.e.clone().sum();
@@ -102,6 +102,57 @@ fn main() -> anyhow::Result<()> {
                 (0.0, 0.0)
             };
             let _ = t_enc;
+            if std::env::var_os("SPLIT").is_some() {
+                let router = tr.model.router.as_ref().unwrap();
+                let t = Instant::now();
+                let pool = VlaModel::prefix_summary(&cache.embeddings, &batch.input.prefix_valid);
+                let _ = phaselora_policy::model_io::host_vec(
+                    pool.clone().slice([0..1, 0..1]).reshape([1]),
+                );
+                let tp = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let out = router.forward(pool.clone(), None, batch.input.history.clone(), None);
+                let s = out.p.sum() + out.e.sum();
+                let _ = phaselora_policy::model_io::host_vec(s.clone());
+                let tf = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let _g = s.backward();
+                let tb = t.elapsed().as_secs_f64() * 1e3;
+                let pool2 = pool.clone().detach();
+                let t = Instant::now();
+                let out = router.forward(pool2, None, batch.input.history.clone(), None);
+                let s = out.p.sum() + out.e.sum();
+                let _ = phaselora_policy::model_io::host_vec(s.clone());
+                let tf2 = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let _g = s.backward();
+                let tb2 = t.elapsed().as_secs_f64() * 1e3;
+                let xr =
+                    phaselora_policy::rng::SeededRng::new(5).normal_tensor([32, 30, 128], 1.0, &ad);
+                let t = Instant::now();
+                let h = router.gru.last_state(xr.clone());
+                let _ = phaselora_policy::model_io::host_vec(
+                    h.clone().slice([0..1, 0..1]).reshape([1]),
+                );
+                let tg = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let _g = h.sum().backward();
+                let tgb = t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let y = router.action_proj.forward(batch.input.history.clone());
+                let _ =
+                    phaselora_policy::model_io::host_vec(y.slice([0..1, 0..1, 0..1]).reshape([1]));
+                let ta = t.elapsed().as_secs_f64() * 1e3;
+                eprintln!(
+                    "gru {tg:.2} / {tgb:.2} action_proj {ta:.2} hist rg {}",
+                    batch.input.history.is_require_grad()
+                );
+                eprintln!(
+                    "split pool {tp:.2} fwd {tf:.2} bwd {tb:.2} | detached pool fwd {tf2:.2} bwd {tb2:.2} | emb dims {:?} rg {}",
+                    cache.embeddings.dims(),
+                    cache.embeddings.is_require_grad()
+                );
+            }
             if run > 0 {
                 f.push(t1);
                 b.push(t2);
@@ -149,6 +200,23 @@ pub fn kernel_timing() {
         bw.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!("kernel fwd {:.2} ms bwd {:.2} ms", med(f), med(bw));
+    let x: Vec<f32> = (0..32 * 30 * 128)
+        .map(|i| ((i * 31) % 100) as f32 / 100.0)
+        .collect();
+    let (mut p, mut pb) = (vec![], vec![]);
+    for _ in 0..20 {
+        let t = Instant::now();
+        let g = gru_kernel::input_projection(960, 128, &x, &w, &b);
+        p.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let _ = gru_kernel::input_projection_backward(960, 128, &x, &w, &g);
+        pb.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "input projection fwd {:.2} ms bwd {:.2} ms",
+        med(p),
+        med(pb)
+    );
 }
 
 #[allow(dead_code)]

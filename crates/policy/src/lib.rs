@@ -25,6 +25,8 @@ pub mod model;
 pub mod model_io;
 pub mod optim;
 pub mod params;
+pub mod phaselora_kernel;
+pub mod phaselora_op;
 pub mod policy;
 pub mod rng;
 pub mod router;

@@ -5,9 +5,12 @@
 //! norm and `--resume` must be bitwise: the moments are kept per parameter path and saved as
 //! plain tensors. Update (PyTorch AdamW): `p ← p (1 − lr·wd) − lr · m̂ / (√v̂ + ε)`.
 //!
-//! The update is fused: gradients, parameters and moments of all trainable tensors are laid end
-//! to end (in path order) and updated with a dozen whole-vector ops, instead of a dozen ops per
-//! parameter tensor. Element by element it is the same arithmetic as a per-tensor update.
+//! The update is fused and runs on the host: gradients, parameters and moments of all trainable
+//! tensors are laid end to end (in path order) in `f32` vectors and updated in one pass over
+//! fixed-size blocks (in parallel; the block split does not depend on the thread count, so the
+//! result is bitwise the same on any number of threads). Element by element it is the same
+//! arithmetic as a per-tensor update. On a GPU device this costs one download of the gradients and
+//! values and one upload of the new values per step.
 
 use crate::model_io::{MapAction, ParamFn, PathMapper};
 use burn::module::{Module, ModuleVisitor, Param};
@@ -61,17 +64,20 @@ pub struct AdamW {
     /// Moments laid end to end over the trainable set of the last step.
     flat: Option<FlatMoments>,
     /// Moments of parameters outside that set (e.g. restored before the first step).
-    parked: BTreeMap<String, (Tensor<1>, Tensor<1>)>,
+    parked: BTreeMap<String, Moments>,
 }
+
+/// First and second moments of one parameter, flattened.
+type Moments = (Vec<f32>, Vec<f32>);
 
 /// `(m, v)` of the parameters in `layout` (`(path, element count)` in path order), end to end.
 #[derive(Clone, Debug)]
 struct FlatMoments {
     layout: Vec<(String, usize)>,
-    m: Tensor<1>,
-    v: Tensor<1>,
+    m: Vec<f32>,
+    v: Vec<f32>,
     /// Per-element L2 gradient coefficients `2λ` (0 off the selected parameters), by `λ`.
-    l2: Option<(f32, Tensor<1>)>,
+    l2: Option<(f32, Vec<f32>)>,
 }
 
 /// An L2 penalty `λ Σ ||θ||²` over selected parameters, applied by the optimizer as its exact
@@ -95,18 +101,15 @@ pub struct StepReport {
 }
 
 impl FlatMoments {
-    /// Per-path views of the flat moments.
-    fn split(&self) -> Vec<(String, (Tensor<1>, Tensor<1>))> {
+    /// Per-path copies of the flat moments.
+    fn split(&self) -> Vec<(String, Moments)> {
         let mut off = 0;
         self.layout
             .iter()
             .map(|(p, n)| {
                 let r = off..off + n;
                 off += n;
-                (
-                    p.clone(),
-                    (self.m.clone().slice(r.clone()), self.v.clone().slice(r)),
-                )
+                (p.clone(), (self.m[r.clone()].to_vec(), self.v[r].to_vec()))
             })
             .collect()
     }
@@ -192,11 +195,7 @@ impl ParamFn for WriteBack {
 }
 
 /// `2λ` on the elements of selected parameters, 0 elsewhere, over `layout`.
-fn l2_coefficients(
-    layout: &[(String, usize)],
-    p: L2Penalty,
-    device: &burn::tensor::Device,
-) -> Tensor<1> {
+fn l2_coefficients(layout: &[(String, usize)], p: L2Penalty) -> Vec<f32> {
     let mut c = Vec::with_capacity(layout.iter().map(|(_, n)| n).sum());
     for (path, n) in layout {
         let v = if (p.select)(path) {
@@ -206,8 +205,19 @@ fn l2_coefficients(
         };
         c.extend(std::iter::repeat_n(v, *n));
     }
-    let n = c.len();
-    Tensor::from_data(TensorData::new(c, [n]), device)
+    c
+}
+
+/// Elements per block of the fused update (fixed, so sums do not depend on the thread count).
+const BLOCK: usize = 1 << 14;
+
+/// Appends the elements of a flattened tensor to `out`.
+fn extend_host(out: &mut Vec<f32>, t: &Tensor<1>) {
+    let d = t.clone().into_data().convert::<f32>();
+    match d.as_slice::<f32>() {
+        Ok(s) => out.extend_from_slice(s),
+        Err(_) => out.extend(d.iter::<f32>()),
+    }
 }
 
 impl AdamW {
@@ -228,24 +238,28 @@ impl AdamW {
     fn moments_for(
         &mut self,
         layout: &[(String, usize)],
-        device: &burn::tensor::Device,
-    ) -> (Tensor<1>, Tensor<1>, Option<(f32, Tensor<1>)>) {
+    ) -> (Vec<f32>, Vec<f32>, Option<(f32, Vec<f32>)>) {
         if let Some(f) = self.flat.take() {
             if f.layout == layout {
                 return (f.m, f.v, f.l2);
             }
             self.parked.extend(f.split());
         }
-        let (mut ms, mut vs) = (Vec::new(), Vec::new());
+        let total = layout.iter().map(|(_, n)| n).sum();
+        let (mut ms, mut vs) = (Vec::with_capacity(total), Vec::with_capacity(total));
         for (p, n) in layout {
-            let (m, v) = self.parked.remove(p).unwrap_or_else(|| {
-                let z = Tensor::<1>::zeros([*n], device);
-                (z.clone(), z)
-            });
-            ms.push(m);
-            vs.push(v);
+            match self.parked.remove(p) {
+                Some((m, v)) if m.len() == *n && v.len() == *n => {
+                    ms.extend_from_slice(&m);
+                    vs.extend_from_slice(&v);
+                }
+                _ => {
+                    ms.extend(std::iter::repeat_n(0.0, *n));
+                    vs.extend(std::iter::repeat_n(0.0, *n));
+                }
+            }
         }
-        (Tensor::cat(ms, 0), Tensor::cat(vs, 0), None)
+        (ms, vs, None)
     }
 
     /// One update of every trainable parameter of `m` that has a gradient. Returns the updated
@@ -263,9 +277,10 @@ impl AdamW {
         lr: f64,
         l2: Option<L2Penalty>,
     ) -> (M, StepReport) {
+        use rayon::prelude::*;
         let (g, vals) = collect(&m, grads, true);
         self.steps += 1;
-        if g.is_empty() {
+        let Some(device) = g.values().next().map(|t| t.device()) else {
             return (
                 m,
                 StepReport {
@@ -273,34 +288,47 @@ impl AdamW {
                     l2_value: 0.0,
                 },
             );
-        }
+        };
         let layout: Vec<(String, usize)> =
             g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
-        let grad = Tensor::cat(g.values().cloned().collect(), 0);
-        let device = grad.device();
-        let values = Tensor::cat(layout.iter().map(|(p, _)| vals[p].clone()).collect(), 0);
-        let (m0, v0, l2_cached) = self.moments_for(&layout, &device);
-        let mut l2_keep = None;
-        let mut l2_value = 0.0;
-        let grad = match l2.filter(|p| p.weight != 0.0) {
-            Some(p) => {
-                let coef = match l2_cached {
-                    Some((w, c)) if w == p.weight => c,
-                    _ => l2_coefficients(&layout, p, &device),
-                };
-                let wv = coef.clone().mul(values.clone());
-                // λ Σ θ² = ½ Σ (2λθ) θ
-                l2_value = 0.5
-                    * crate::model_io::host_vec(wv.clone().mul(values.clone()).sum())
-                        .first()
-                        .copied()
-                        .unwrap_or(f32::NAN);
-                l2_keep = Some((p.weight, coef));
-                grad + wv
-            }
-            None => grad,
+        let total: usize = layout.iter().map(|(_, n)| n).sum();
+        let (mut grad, mut values) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for (p, _) in &layout {
+            extend_host(&mut grad, &g[p]);
+            extend_host(&mut values, &vals[p]);
+        }
+        let (mut mo, mut vo, l2_cached) = self.moments_for(&layout);
+        // One pass: the L2 gradient 2λθ is added (its value λ Σ θ² = ½ Σ (2λθ) θ summed), and
+        // the squared norm of the total gradient accumulated, per block in f64.
+        let penalty = l2.filter(|p| p.weight != 0.0);
+        let coef = penalty.map(|p| match l2_cached {
+            Some((w, c)) if w == p.weight => c,
+            _ => l2_coefficients(&layout, p),
+        });
+        let parts: Vec<(f64, f64)> = match &coef {
+            Some(coef) => grad
+                .par_chunks_mut(BLOCK)
+                .zip(values.par_chunks(BLOCK))
+                .zip(coef.par_chunks(BLOCK))
+                .map(|((g, v), c)| {
+                    let (mut l2v, mut sq) = (0.0f64, 0.0f64);
+                    for ((g, &v), &c) in g.iter_mut().zip(v).zip(c) {
+                        let wv = c * v;
+                        l2v += (wv * v) as f64;
+                        *g += wv;
+                        sq += (*g as f64) * (*g as f64);
+                    }
+                    (l2v, sq)
+                })
+                .collect(),
+            None => grad
+                .par_chunks(BLOCK)
+                .map(|g| (0.0, g.iter().map(|&v| (v as f64) * (v as f64)).sum()))
+                .collect(),
         };
-        let norm = norm_of(&grad);
+        let l2_value = (0.5 * parts.iter().map(|p| p.0).sum::<f64>()) as f32;
+        let norm = parts.iter().map(|p| p.1).sum::<f64>().sqrt() as f32;
+        let l2_keep = penalty.zip(coef).map(|(p, c)| (p.weight, c));
         let s = self.settings.clone();
         let clip = if s.clip_norm > 0.0 && norm > s.clip_norm {
             s.clip_norm / (norm + 1e-6)
@@ -309,24 +337,33 @@ impl AdamW {
         };
         let t = self.steps as i32;
         let lr = lr as f32;
-        let grad = if clip != 1.0 {
-            grad.mul_scalar(clip)
-        } else {
-            grad
-        };
-        let mo = m0.mul_scalar(s.beta1) + grad.clone().mul_scalar(1.0 - s.beta1);
-        let vo = v0.mul_scalar(s.beta2) + grad.square().mul_scalar(1.0 - s.beta2);
-        let mhat = mo.clone().div_scalar(1.0 - s.beta1.powi(t));
-        let vhat = vo.clone().div_scalar(1.0 - s.beta2.powi(t));
-        let upd = mhat.div(vhat.sqrt().add_scalar(s.eps)).mul_scalar(lr);
-        let new = values.mul_scalar(1.0 - lr * s.weight_decay) - upd;
+        let (b1, b2) = (s.beta1, s.beta2);
+        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
+        let decay = 1.0 - lr * s.weight_decay;
+        values
+            .par_chunks_mut(BLOCK)
+            .zip(grad.par_chunks(BLOCK))
+            .zip(mo.par_chunks_mut(BLOCK))
+            .zip(vo.par_chunks_mut(BLOCK))
+            .for_each(|(((x, g), m), v)| {
+                for (((x, &g), m), v) in x.iter_mut().zip(g).zip(m).zip(v) {
+                    let g = if clip != 1.0 { g * clip } else { g };
+                    *m = *m * b1 + g * (1.0 - b1);
+                    *v = *v * b2 + (g * g) * (1.0 - b2);
+                    let upd = (*m / c1) / ((*v / c2).sqrt() + s.eps) * lr;
+                    *x = *x * decay - upd;
+                }
+            });
         let mut off = 0;
         let pieces: BTreeMap<String, Tensor<1>> = layout
             .iter()
             .map(|(p, n)| {
-                let piece = new.clone().slice(off..off + n);
+                let piece = values[off..off + n].to_vec();
                 off += n;
-                (p.clone(), piece)
+                (
+                    p.clone(),
+                    Tensor::from_data(TensorData::new(piece, [*n]), &device),
+                )
             })
             .collect();
         self.flat = Some(FlatMoments {
@@ -346,7 +383,7 @@ impl AdamW {
     }
 
     /// Every parameter's moments by path.
-    fn all_moments(&self) -> BTreeMap<String, (Tensor<1>, Tensor<1>)> {
+    fn all_moments(&self) -> BTreeMap<String, Moments> {
         let mut all = self.parked.clone();
         if let Some(f) = &self.flat {
             all.extend(f.split());
@@ -358,8 +395,9 @@ impl AdamW {
     pub fn state_tensors(&self) -> BTreeMap<String, TensorData> {
         let mut out = BTreeMap::new();
         for (p, (m, v)) in self.all_moments() {
-            out.insert(format!("m/{p}"), m.to_data());
-            out.insert(format!("v/{p}"), v.to_data());
+            let n = m.len();
+            out.insert(format!("m/{p}"), TensorData::new(m, [n]));
+            out.insert(format!("v/{p}"), TensorData::new(v, [n]));
         }
         out
     }
@@ -368,15 +406,18 @@ impl AdamW {
     pub fn load_state_tensors(
         &mut self,
         tensors: BTreeMap<String, TensorData>,
-        device: &burn::tensor::Device,
+        _device: &burn::tensor::Device,
     ) {
         let mut ms = BTreeMap::new();
         let mut vs = BTreeMap::new();
         for (k, d) in tensors {
+            let Ok(v) = d.convert::<f32>().try_into_vec::<f32>() else {
+                continue;
+            };
             if let Some(p) = k.strip_prefix("m/") {
-                ms.insert(p.to_string(), Tensor::<1>::from_data(d, device));
+                ms.insert(p.to_string(), v);
             } else if let Some(p) = k.strip_prefix("v/") {
-                vs.insert(p.to_string(), Tensor::<1>::from_data(d, device));
+                vs.insert(p.to_string(), v);
             }
         }
         self.flat = None;

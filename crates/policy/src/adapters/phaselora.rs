@@ -4,7 +4,8 @@
 //! `B_P = B_E = B_PE = 0`, so a fresh layer is exactly LoRA. One (P̂, Ê) pair per sample is shared
 //! by all layers, tokens and denoising steps. The forward never materialises `B_t`: it scales the
 //! rank-`r` activations `h = xA` by `[1, c_P, c_E, c_PE]` and multiplies once by the stacked
-//! factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`).
+//! factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`): one fused op on the CPU backend
+//! ([`crate::phaselora_op`]), composed tensor ops elsewhere.
 
 use super::Route;
 use crate::rng::SeededRng;
@@ -57,7 +58,6 @@ impl PhaseLoraAdapter {
     /// `[h, c_P h, c_E h, c_PE h] [B0; B_P; B_E; B_PE]` with `h = x A`, one matmul of inner size
     /// `(1 + n_terms) r`. The descriptor rows contribute exact zeros while their factors are zero.
     pub fn delta(&self, x: Tensor<3>, route: &Route) -> Tensor<3> {
-        let h = linear(x, self.lora_a.val(), None);
         let factors: Vec<Tensor<2>> = std::iter::once(&self.lora_b0)
             .chain(
                 [&self.lora_bp, &self.lora_be, &self.lora_bpe]
@@ -67,24 +67,33 @@ impl PhaseLoraAdapter {
             .map(|b| b.val())
             .collect();
         let out = if factors.len() == 1 {
-            linear(h, self.lora_b0.val(), None)
+            linear(linear(x, self.lora_a.val(), None), self.lora_b0.val(), None)
         } else {
             let stacked = route
                 .stacked
                 .as_ref()
                 .expect("PhaseLoRA route carries stacked coefficients");
-            let [b, t, r] = h.dims();
+            let [b, t, _] = x.dims();
             let k = factors.len();
             assert_eq!(
                 stacked.dims()[2],
                 k,
                 "route terms do not match the adapter's factors"
             );
-            let hk = h
-                .reshape([b, t, 1, r])
-                .mul(stacked.clone())
-                .reshape([b, t, k * r]);
-            linear(hk, Tensor::cat(factors, 0), None)
+            let bcat = Tensor::cat(factors, 0);
+            let c = stacked.clone().reshape([b, k]);
+            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), bcat.clone(), c) {
+                Some(out) => out,
+                None => {
+                    let h = linear(x, self.lora_a.val(), None);
+                    let r = h.dims()[2];
+                    let hk = h
+                        .reshape([b, t, 1, r])
+                        .mul(stacked.clone())
+                        .reshape([b, t, k * r]);
+                    linear(hk, bcat, None)
+                }
+            }
         };
         if self.scale == 1.0 {
             out

@@ -1,0 +1,229 @@
+//! Host `f32` kernels of the PhaseLoRA update `ΔW_t x` for a batch (forward and backward), used
+//! by the fused op in [`crate::phaselora_op`].
+//!
+//! For rows `x: [n, d_in]` (sample `s = row / tokens`), shared `A: [d_in, r]`, stacked factors
+//! `B = [B0; B_P; B_E; B_PE]: [k r, d_out]` and per-sample coefficients `c: [batch, k]`
+//! (`c[s, 0] = 1`): `h = x A`, `hk[row, j r + q] = c[s, j] h[row, q]`, `out = hk B`. Three
+//! products of the forward and backward are `gemm` calls; the coefficient scaling and its
+//! adjoints are short loops.
+
+use crate::host_gemm::{View, matmul};
+
+/// Shapes of one fused PhaseLoRA delta.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DeltaDims {
+    /// Samples (rows of `c`).
+    pub batch: usize,
+    /// Tokens per sample (rows of `x` per sample).
+    pub tokens: usize,
+    /// Input width.
+    pub d_in: usize,
+    /// Rank `r`.
+    pub rank: usize,
+    /// Stacked factors `k` (`B0` included).
+    pub terms: usize,
+    /// Output width.
+    pub d_out: usize,
+}
+
+impl DeltaDims {
+    fn rows(&self) -> usize {
+        self.batch * self.tokens
+    }
+    fn kr(&self) -> usize {
+        self.terms * self.rank
+    }
+}
+
+/// Activations the backward pass needs.
+#[derive(Clone, Debug)]
+pub struct DeltaTape {
+    /// `h = x A`, `[n, r]`.
+    pub h: Vec<f32>,
+    /// Coefficient-scaled copies of `h`, `[n, k r]`.
+    pub hk: Vec<f32>,
+}
+
+/// Gradients of one fused delta (each `None` when not requested).
+#[derive(Clone, Debug, Default)]
+pub struct DeltaGrads {
+    /// `∂/∂x`, `[n, d_in]`.
+    pub x: Option<Vec<f32>>,
+    /// `∂/∂A`, `[d_in, r]`.
+    pub a: Option<Vec<f32>>,
+    /// `∂/∂B`, `[k r, d_out]`.
+    pub b: Option<Vec<f32>>,
+    /// `∂/∂c`, `[batch, k]`.
+    pub c: Option<Vec<f32>>,
+}
+
+/// The inputs of one fused delta (row-major host slices).
+#[derive(Clone, Copy, Debug)]
+pub struct DeltaInputs<'a> {
+    /// `x: [n, d_in]`.
+    pub x: &'a [f32],
+    /// `A: [d_in, r]`.
+    pub a: &'a [f32],
+    /// `B: [k r, d_out]`.
+    pub b: &'a [f32],
+    /// `c: [batch, k]`.
+    pub c: &'a [f32],
+}
+
+/// Which gradients [`backward`] computes: `[x, A, B, c]`.
+pub type Needed = [bool; 4];
+
+fn row_major(data: &[f32], cols: usize) -> View<'_> {
+    View {
+        data,
+        rs: cols,
+        cs: 1,
+    }
+}
+
+fn transposed(data: &[f32], cols: usize) -> View<'_> {
+    View {
+        data,
+        rs: 1,
+        cs: cols,
+    }
+}
+
+/// `out = (c ⊙ x A) B`, `[n, d_out]`, and the tape when `tape`.
+pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<DeltaTape>) {
+    let DeltaInputs { x, a, b, c } = inp;
+    let (n, r, k, kr) = (d.rows(), d.rank, d.terms, d.kr());
+    assert_eq!(x.len(), n * d.d_in, "phaselora delta: x");
+    assert_eq!(a.len(), d.d_in * r, "phaselora delta: A");
+    assert_eq!(b.len(), kr * d.d_out, "phaselora delta: B");
+    assert_eq!(c.len(), d.batch * k, "phaselora delta: c");
+    let mut h = vec![0.0f32; n * r];
+    matmul(
+        n,
+        r,
+        d.d_in,
+        &mut h,
+        false,
+        row_major(x, d.d_in),
+        row_major(a, r),
+    );
+    let mut hk = vec![0.0f32; n * kr];
+    for (row, (hr, hkr)) in h.chunks_exact(r).zip(hk.chunks_exact_mut(kr)).enumerate() {
+        let cs = &c[(row / d.tokens) * k..][..k];
+        for (j, &cj) in cs.iter().enumerate() {
+            for (o, &v) in hkr[j * r..(j + 1) * r].iter_mut().zip(hr) {
+                *o = cj * v;
+            }
+        }
+    }
+    let mut out = vec![0.0f32; n * d.d_out];
+    matmul(
+        n,
+        d.d_out,
+        kr,
+        &mut out,
+        false,
+        row_major(&hk, kr),
+        row_major(b, d.d_out),
+    );
+    (out, tape.then_some(DeltaTape { h, hk }))
+}
+
+/// Gradients of `Σ dout ⊙ out` (only those in `need`).
+pub fn backward(
+    d: DeltaDims,
+    tape: &DeltaTape,
+    inp: DeltaInputs,
+    dout: &[f32],
+    need: Needed,
+) -> DeltaGrads {
+    let DeltaInputs { x, a, b, c } = inp;
+    let (n, r, k, kr) = (d.rows(), d.rank, d.terms, d.kr());
+    assert_eq!(dout.len(), n * d.d_out, "phaselora delta: dout");
+    let mut g = DeltaGrads::default();
+    if need[2] {
+        // dB = hkᵀ dout
+        let mut db = vec![0.0f32; kr * d.d_out];
+        matmul(
+            kr,
+            d.d_out,
+            n,
+            &mut db,
+            false,
+            transposed(&tape.hk, kr),
+            row_major(dout, d.d_out),
+        );
+        g.b = Some(db);
+    }
+    if !(need[0] || need[1] || need[3]) {
+        return g;
+    }
+    // dhk = dout Bᵀ
+    let mut dhk = vec![0.0f32; n * kr];
+    matmul(
+        n,
+        kr,
+        d.d_out,
+        &mut dhk,
+        false,
+        row_major(dout, d.d_out),
+        transposed(b, d.d_out),
+    );
+    if need[3] {
+        let mut dc = vec![0.0f32; d.batch * k];
+        for (row, (hr, dr)) in tape.h.chunks_exact(r).zip(dhk.chunks_exact(kr)).enumerate() {
+            let dcs = &mut dc[(row / d.tokens) * k..][..k];
+            for (j, dcj) in dcs.iter_mut().enumerate() {
+                *dcj += dr[j * r..(j + 1) * r]
+                    .iter()
+                    .zip(hr)
+                    .map(|(a, b)| a * b)
+                    .sum::<f32>();
+            }
+        }
+        g.c = Some(dc);
+    }
+    if need[0] || need[1] {
+        let mut dh = vec![0.0f32; n * r];
+        for (row, (dhr, dr)) in dh.chunks_exact_mut(r).zip(dhk.chunks_exact(kr)).enumerate() {
+            let cs = &c[(row / d.tokens) * k..][..k];
+            for (j, &cj) in cs.iter().enumerate() {
+                for (o, &v) in dhr.iter_mut().zip(&dr[j * r..(j + 1) * r]) {
+                    *o += cj * v;
+                }
+            }
+        }
+        if need[1] {
+            // dA = xᵀ dh
+            let mut da = vec![0.0f32; d.d_in * r];
+            matmul(
+                d.d_in,
+                r,
+                n,
+                &mut da,
+                false,
+                transposed(x, d.d_in),
+                row_major(&dh, r),
+            );
+            g.a = Some(da);
+        }
+        if need[0] {
+            // dx = dh Aᵀ
+            let mut dx = vec![0.0f32; n * d.d_in];
+            matmul(
+                n,
+                d.d_in,
+                r,
+                &mut dx,
+                false,
+                row_major(&dh, r),
+                transposed(a, r),
+            );
+            g.x = Some(dx);
+        }
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests;

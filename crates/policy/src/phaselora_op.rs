@@ -1,0 +1,286 @@
+//! The PhaseLoRA update `(c ⊙ x A) [B0; B_P; B_E; B_PE]` as one fused Burn operation on the CPU
+//! (`flex`) backend, with a hand-written backward pass ([`crate::phaselora_kernel`]).
+//!
+//! Composed, one adapted layer records ~8 autodiff ops (two products, the coefficient broadcast,
+//! reshapes, the concatenation) and moves the `[n, k r]` scaled activations through the graph;
+//! this op records one. It is a Burn backend extension implemented for `Flex` and
+//! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
+//! adapter runs the composed ops.
+
+use crate::gru_op::is_flex;
+use crate::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::{Autodiff, NodeId};
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
+use burn::tensor::{Tensor, TensorData};
+use std::sync::Arc;
+
+/// The fused PhaseLoRA delta: `x: [b, t, d_in]`, `a: [d_in, r]`, stacked factors
+/// `b: [k r, d_out]`, per-sample coefficients `c: [b, k]` → `[b, t, d_out]`.
+#[backend_extension(Flex, Autodiff)]
+pub trait PhaseLoraBackend: Backend {
+    /// `(c ⊙ x A) B` per sample.
+    fn phaselora_delta(
+        x: FloatTensor<Self>,
+        a: FloatTensor<Self>,
+        b: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+}
+
+fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
+    match t.as_slice::<f32>() {
+        Some(s) => s.to_vec(),
+        None => t
+            .to_contiguous()
+            .as_slice::<f32>()
+            .map(<[f32]>::to_vec)
+            .unwrap_or_else(|| {
+                t.clone()
+                    .into_data()
+                    .try_into_vec::<f32>()
+                    .expect("fused PhaseLoRA: f32 tensor")
+            }),
+    }
+}
+
+fn from_host(v: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
+    FloatTensor::<Flex>::from_data(TensorData::new(v, shape))
+}
+
+fn dims_of(
+    x: &FloatTensor<Flex>,
+    a: &FloatTensor<Flex>,
+    b: &FloatTensor<Flex>,
+    c: &FloatTensor<Flex>,
+) -> DeltaDims {
+    let (xs, as_, bs, cs) = (
+        x.layout().shape(),
+        a.layout().shape(),
+        b.layout().shape(),
+        c.layout().shape(),
+    );
+    assert_eq!(xs.num_dims(), 3, "fused PhaseLoRA: x must be [b, t, d_in]");
+    let (rank, terms) = (as_[1], cs[1]);
+    assert_eq!(as_[0], xs[2], "fused PhaseLoRA: A must be [d_in, r]");
+    assert_eq!(cs[0], xs[0], "fused PhaseLoRA: c must be [b, k]");
+    assert_eq!(
+        bs[0],
+        terms * rank,
+        "fused PhaseLoRA: B must be [k r, d_out]"
+    );
+    DeltaDims {
+        batch: xs[0],
+        tokens: xs[1],
+        d_in: xs[2],
+        rank,
+        terms,
+        d_out: bs[1],
+    }
+}
+
+/// Inputs and activations kept for the backward pass.
+#[derive(Debug)]
+struct Tape {
+    d: DeltaDims,
+    x: Vec<f32>,
+    a: Vec<f32>,
+    b: Vec<f32>,
+    c: Vec<f32>,
+    act: DeltaTape,
+}
+
+fn run_forward(inp: [&FloatTensor<Flex>; 4], tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
+    let [x, a, b, c] = inp;
+    let d = dims_of(x, a, b, c);
+    let (xv, av, bv, cv) = (host(x), host(a), host(b), host(c));
+    let inputs = DeltaInputs {
+        x: &xv,
+        a: &av,
+        b: &bv,
+        c: &cv,
+    };
+    let (out, act) = phaselora_kernel::forward(d, inputs, tape);
+    (
+        from_host(out, vec![d.batch, d.tokens, d.d_out]),
+        act.map(|act| Tape {
+            d,
+            x: xv,
+            a: av,
+            b: bv,
+            c: cv,
+            act,
+        }),
+    )
+}
+
+impl PhaseLoraBackend for Flex {
+    fn phaselora_delta(
+        x: FloatTensor<Self>,
+        a: FloatTensor<Self>,
+        b: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        run_forward([&x, &a, &b, &c], false).0
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Saved(Arc<Tape>);
+
+#[derive(Debug)]
+struct DeltaBackward;
+
+impl Backward<Flex, 4> for DeltaBackward {
+    type State = Saved;
+
+    fn backward(self, ops: Ops<Self::State, 4>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let ids: [Option<NodeId>; 4] = ops.parents.map(|n| n.map(|n| n.id));
+        let dout = grads.consume::<Flex>(&ops.node);
+        let t = &*ops.state.0;
+        let d = t.d;
+        let g = phaselora_kernel::backward(
+            d,
+            &t.act,
+            DeltaInputs {
+                x: &t.x,
+                a: &t.a,
+                b: &t.b,
+                c: &t.c,
+            },
+            &host(&dout),
+            ids.map(|i| i.is_some()),
+        );
+        let shapes = [
+            vec![d.batch, d.tokens, d.d_in],
+            vec![d.d_in, d.rank],
+            vec![d.terms * d.rank, d.d_out],
+            vec![d.batch, d.terms],
+        ];
+        for ((id, v), shape) in ids.into_iter().zip([g.x, g.a, g.b, g.c]).zip(shapes) {
+            if let (Some(id), Some(v)) = (id, v) {
+                grads.register::<Flex>(id, from_host(v, shape));
+            }
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> PhaseLoraBackend for Autodiff<Flex, C> {
+    fn phaselora_delta(
+        x: FloatTensor<Self>,
+        a: FloatTensor<Self>,
+        b: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        let inp = [x.primitive(), a.primitive(), b.primitive(), c.primitive()];
+        match DeltaBackward
+            .prepare::<C>([x.node(), a.node(), b.node(), c.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let (out, tape) = run_forward(inp, true);
+                prep.finish(Saved(Arc::new(tape.expect("tape requested"))), out)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(run_forward(inp, false).0),
+        }
+    }
+}
+
+/// The fused delta (see [`PhaseLoraBackend`]), or `None` on devices it is not implemented for.
+pub fn fused_delta(x: Tensor<3>, a: Tensor<2>, b: Tensor<2>, c: Tensor<2>) -> Option<Tensor<3>> {
+    if !is_flex(&x.device()) {
+        return None;
+    }
+    Some(Tensor::from_dispatch(
+        <Dispatch as PhaseLoraBackend>::phaselora_delta(
+            x.into_dispatch(),
+            a.into_dispatch(),
+            b.into_dispatch(),
+            c.into_dispatch(),
+        ),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::model_io::host_vec;
+    use crate::rng::SeededRng;
+    use burn::tensor::module::linear;
+    use burn::tensor::{Device, Tensor};
+
+    #[test]
+    fn fused_delta_matches_composed_values_and_gradients() {
+        let dev = Device::flex().autodiff();
+        let mut rng = SeededRng::new(5);
+        let (b, t, d_in, r, k, d_out) = (5, 3, 6, 2, 4, 7);
+        let x = rng.normal_tensor([b, t, d_in], 1.0, &dev).require_grad();
+        let a = rng.normal_tensor([d_in, r], 1.0, &dev).require_grad();
+        let bs = rng.normal_tensor([k * r, d_out], 1.0, &dev).require_grad();
+        let c = rng.normal_tensor([b, k], 1.0, &dev).require_grad();
+        let w = rng.normal_tensor([b, t, d_out], 1.0, &dev);
+        let run = |fused: bool| {
+            let out = if fused {
+                super::fused_delta(x.clone(), a.clone(), bs.clone(), c.clone()).unwrap()
+            } else {
+                let h = linear(x.clone(), a.clone(), None).reshape([b, t, 1, r]);
+                let hk = h
+                    .mul(c.clone().reshape([b, 1, k, 1]))
+                    .reshape([b, t, k * r]);
+                linear(hk, bs.clone(), None)
+            };
+            let g = out.clone().mul(w.clone()).sum().backward();
+            (
+                host_vec(out),
+                host_vec(x.grad(&g).unwrap()),
+                host_vec(a.grad(&g).unwrap()),
+                host_vec(bs.grad(&g).unwrap()),
+                host_vec(c.grad(&g).unwrap()),
+            )
+        };
+        let (f, e) = (run(true), run(false));
+        let close = |name: &str, u: &[f32], v: &[f32]| {
+            assert_eq!(u.len(), v.len(), "{name}");
+            for (i, (p, q)) in u.iter().zip(v).enumerate() {
+                assert!(
+                    (p - q).abs() < 1e-5 * (1.0 + q.abs()),
+                    "{name}[{i}]: {p} vs {q}"
+                );
+            }
+        };
+        close("out", &f.0, &e.0);
+        close("dx", &f.1, &e.1);
+        close("dA", &f.2, &e.2);
+        close("dB", &f.3, &e.3);
+        close("dc", &f.4, &e.4);
+        // Bitwise repeatable.
+        assert_eq!(run(true).3, f.3);
+    }
+
+    #[test]
+    fn untracked_inputs_get_no_gradient_and_inference_runs_without_autodiff() {
+        let mut rng = SeededRng::new(6);
+        let dev = Device::flex();
+        let x = rng.normal_tensor([2, 3, 4], 1.0, &dev);
+        let a = rng.normal_tensor([4, 2], 1.0, &dev);
+        let bs = rng.normal_tensor([4, 5], 1.0, &dev);
+        let c = rng.normal_tensor([2, 2], 1.0, &dev);
+        let out: Tensor<3> = super::fused_delta(x, a, bs, c).unwrap();
+        assert_eq!(out.dims(), [2, 3, 5]);
+        let ad = Device::flex().autodiff();
+        let x = rng.normal_tensor([2, 3, 4], 1.0, &ad);
+        let a = rng.normal_tensor([4, 2], 1.0, &ad).require_grad();
+        let bs = rng.normal_tensor([4, 5], 1.0, &ad);
+        let c = rng.normal_tensor([2, 2], 1.0, &ad);
+        let g = super::fused_delta(x.clone(), a.clone(), bs.clone(), c)
+            .unwrap()
+            .sum()
+            .backward();
+        assert!(a.grad(&g).is_some());
+        assert!(x.grad(&g).is_none() && bs.grad(&g).is_none());
+    }
+}
