@@ -39,6 +39,27 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
+    if names.first().map(String::as_str) == Some("rec1") {
+        let gx = vec![0.01f32; 30 * 384];
+        let wh = vec![0.01f32; 128 * 384];
+        let bh = vec![0.0f32; 384];
+        let t = Instant::now();
+        for _ in 0..5000 {
+            let _ = phaselora_policy::gru_kernel::forward(
+                phaselora_policy::gru_kernel::GruDims {
+                    batch: 1,
+                    steps: 30,
+                    hidden: 128,
+                },
+                &gx,
+                &wh,
+                &bh,
+                false,
+            );
+        }
+        println!("rec1 {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / 5000.0);
+        return Ok(());
+    }
     if names.is_empty() {
         kernel_timing();
         router_timing();
@@ -290,6 +311,20 @@ pub fn infer_timing() -> anyhow::Result<()> {
     let (mut a, mut b, mut c, mut d, mut e, mut f, mut g) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
     let merger = phaselora_policy::merge::RouteMerger::new(&model).expect("phaselora layers");
+    let host_router =
+        phaselora_policy::host_router::HostRouter::new(model.router.as_ref().expect("router"));
+    let history = vec![[0.1f32; 7]; 30];
+    let probe = |m: &VlaModel| {
+        host_vec(
+            m.expert_layers[3]
+                .proj
+                .down
+                .weight
+                .val()
+                .slice([0..1, 0..1])
+                .reshape([1]),
+        )
+    };
     for _ in 0..30 {
         let t = Instant::now();
         let emb = model.embed_prefix(&batch.input);
@@ -308,30 +343,48 @@ pub fn infer_timing() -> anyhow::Result<()> {
         let _ = host_vec(dd.p.clone());
         b.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
+        let pool = phaselora_policy::host_router::prefix_summary(
+            &host_vec(emb.clone()),
+            &host_vec(batch.input.prefix_valid.clone()),
+        );
+        let _ = host_router.descriptors(
+            &pool,
+            &[],
+            &phaselora_policy::router::history_features(&history),
+        );
+        e.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
         let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
         let m = phaselora_policy::merge::merge_route(&model, &route);
-        let _ = host_vec(
-            m.expert_layers[3]
-                .proj
-                .down
-                .weight
-                .val()
-                .slice([0..1, 0..1])
-                .reshape([1]),
-        );
+        let _ = probe(&m);
         c.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
         let hm = merger.merge(&model, [0.3, 0.6, 0.18]);
-        let _ = host_vec(
-            hm.expert_layers[3]
-                .proj
-                .down
-                .weight
-                .val()
-                .slice([0..1, 0..1])
-                .reshape([1]),
-        );
+        let _ = probe(&hm);
         g.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let (hm, cache2) = std::thread::scope(|sc| {
+            let job = sc.spawn(|| {
+                let (p, e) = host_router.descriptors(
+                    &pool,
+                    &[],
+                    &phaselora_policy::router::history_features(&history),
+                );
+                merger.merged_weights([p, e, p * e])
+            });
+            let mut ctx = AdapterCtx::plain(true);
+            let c2 = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
+            let _ = host_vec(
+                c2.kv[3]
+                    .0
+                    .clone()
+                    .slice([0..1, 0..1, 0..1, 0..1])
+                    .reshape([1]),
+            );
+            (merger.install(&model, job.join().unwrap()), c2)
+        });
+        let _ = (probe(&hm), cache2);
+        f.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
         let mut ctx = AdapterCtx::plain(true);
         let _ = host_vec(m.sample(
@@ -341,78 +394,48 @@ pub fn infer_timing() -> anyhow::Result<()> {
             &mut ctx,
         ));
         d.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let feats = phaselora_policy::router::history_features(&history);
+    let pool = vec![0.1f32; 128];
+    let mut warm = vec![];
+    for _ in 0..100 {
         let t = Instant::now();
-        let (x, y) = rayon::join(
-            || {
-                let mut ctx = AdapterCtx::plain(true);
-                let c = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
-                host_vec(
-                    c.kv[3]
-                        .0
-                        .clone()
-                        .slice([0..1, 0..1, 0..1, 0..1])
-                        .reshape([1]),
-                )
+        let _ = host_router.descriptors(&pool, &[], &feats);
+        warm.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let gx = vec![0.01f32; 30 * 384];
+    let wh = vec![0.01f32; 128 * 384];
+    let bh = vec![0.0f32; 384];
+    let mut rec = vec![];
+    for _ in 0..100 {
+        let t = Instant::now();
+        let _ = phaselora_policy::gru_kernel::forward(
+            phaselora_policy::gru_kernel::GruDims {
+                batch: 1,
+                steps: 30,
+                hidden: 128,
             },
-            || {
-                let mut r2 = SeededRng::new(1);
-                let (dd, _) =
-                    descriptors(&model, &cfg, &emb, &batch.input, &mut r2, false).unwrap();
-                let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
-                let m = phaselora_policy::merge::merge_route(&model, &route);
-                host_vec(
-                    m.expert_layers[3]
-                        .proj
-                        .down
-                        .weight
-                        .val()
-                        .slice([0..1, 0..1])
-                        .reshape([1]),
-                )
-            },
+            &gx,
+            &wh,
+            &bh,
+            false,
         );
-        let _ = (x, y);
-        e.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
-        std::thread::scope(|sc| {
-            let hnd = sc.spawn(|| {
-                let mut r2 = SeededRng::new(1);
-                let (dd, _) =
-                    descriptors(&model, &cfg, &emb, &batch.input, &mut r2, false).unwrap();
-                let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
-                let m = phaselora_policy::merge::merge_route(&model, &route);
-                host_vec(
-                    m.expert_layers[3]
-                        .proj
-                        .down
-                        .weight
-                        .val()
-                        .slice([0..1, 0..1])
-                        .reshape([1]),
-                )
-            });
-            let mut ctx = AdapterCtx::plain(true);
-            let c = model.encode_embedded(emb.clone(), &batch.input, &mut ctx);
-            let _ = host_vec(
-                c.kv[3]
-                    .0
-                    .clone()
-                    .slice([0..1, 0..1, 0..1, 0..1])
-                    .reshape([1]),
-            );
-            let _ = hnd.join();
-        });
-        f.push(t.elapsed().as_secs_f64() * 1e3);
+        rec.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!(
-        "prefix {:.3} router {:.3} merge {:.3} host merge {:.3} sample {:.3} | joined prefix||router+merge {:.3} scoped {:.3}",
+        "host router warm {:.3} ms, its recurrence {:.3} ms",
+        med(warm),
+        med(rec)
+    );
+    println!(
+        "prefix {:.3} | router: tensor {:.3} host {:.3} | merge: tensor {:.3} host {:.3} | prefix || router+merge on a scoped thread {:.3} | sample {:.3} ms",
         med(a),
         med(b),
+        med(e),
         med(c),
         med(g),
+        med(f),
         med(d),
-        med(e),
-        med(f)
     );
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(())

@@ -19,6 +19,7 @@ pub mod fsutil;
 pub mod gru_kernel;
 pub mod gru_op;
 pub(crate) mod host_gemm;
+pub mod host_router;
 pub mod loss;
 pub mod merge;
 pub mod model;

@@ -155,37 +155,58 @@ impl RouteMerger {
 
     /// A copy of `model` with every PhaseLoRA layer merged for coefficients `(c_P, c_E, c_PE)`.
     pub fn merge(&self, model: &VlaModel, c: [f32; 3]) -> VlaModel {
-        use crate::host_gemm::{View, matmul};
+        self.install(model, self.merged_weights(c))
+    }
+
+    /// The merged weights of every PhaseLoRA layer (host only: no tensor is touched, so this
+    /// can run on another thread while the backend works).
+    pub fn merged_weights(&self, c: [f32; 3]) -> MergedWeights {
+        MergedWeights(self.layers.iter().map(|l| l.merged(c)).collect())
+    }
+
+    /// A copy of `model` with weights from [`merged_weights`](Self::merged_weights).
+    pub fn install(&self, model: &VlaModel, weights: MergedWeights) -> VlaModel {
         let device = model.action_pos.val().device();
         let mut m = model.clone();
-        for l in &self.layers {
-            let mut db = vec![0.0f32; l.rank * l.d_out];
-            for (f, ck) in l.factors.iter().zip(c) {
-                if let Some(f) = f {
-                    db.iter_mut().zip(f).for_each(|(d, v)| *d += ck * v);
-                }
-            }
-            let mut w = l.w0.clone();
-            matmul(
-                l.d_in,
-                l.d_out,
-                l.rank,
-                &mut w,
-                true,
-                View {
-                    data: &l.a,
-                    rs: l.rank,
-                    cs: 1,
-                },
-                View {
-                    data: &db,
-                    rs: l.d_out,
-                    cs: 1,
-                },
-            );
+        for (l, w) in self.layers.iter().zip(weights.0) {
             let t = Tensor::from_data(burn::tensor::TensorData::new(w, [l.d_in, l.d_out]), &device);
             set_weight(m.expert_layers[l.at.0].proj.all_mut()[l.at.1], t);
         }
         m
+    }
+}
+
+/// Host weights merged by [`RouteMerger::merged_weights`], one per PhaseLoRA layer.
+pub struct MergedWeights(Vec<Vec<f32>>);
+
+impl MergeLayer {
+    /// `W0 + A ΔB` with `ΔB = Σ c_k (s B_k)`.
+    fn merged(&self, c: [f32; 3]) -> Vec<f32> {
+        use crate::host_gemm::{View, matmul};
+        let mut db = vec![0.0f32; self.rank * self.d_out];
+        for (f, ck) in self.factors.iter().zip(c) {
+            if let Some(f) = f {
+                db.iter_mut().zip(f).for_each(|(d, v)| *d += ck * v);
+            }
+        }
+        let mut w = self.w0.clone();
+        matmul(
+            self.d_in,
+            self.d_out,
+            self.rank,
+            &mut w,
+            true,
+            View {
+                data: &self.a,
+                rs: self.rank,
+                cs: 1,
+            },
+            View {
+                data: &db,
+                rs: self.d_out,
+                cs: 1,
+            },
+        );
+        w
     }
 }

@@ -50,6 +50,8 @@ pub struct Policy {
     /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
     /// construction: build a new policy, not just a new `model`, after changing weights).
     merger: Option<crate::merge::RouteMerger>,
+    /// Host copy of the router with its input projections folded (see [`crate::host_router`]).
+    host_router: Option<crate::host_router::HostRouter>,
     rng: SeededRng,
     device: Device,
 }
@@ -79,6 +81,10 @@ impl Policy {
     ) -> Self {
         let model = crate::merge::merge_static(model);
         let merger = crate::merge::RouteMerger::new(&model);
+        let host_router = model
+            .router
+            .as_ref()
+            .map(crate::host_router::HostRouter::new);
         let history = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
         let execute_steps = cfg.router_chunk_prefix;
         Self {
@@ -89,6 +95,7 @@ impl Policy {
             history,
             execute_steps,
             merger,
+            host_router,
             rng: SeededRng::derived(0, "inference"),
             device: device.clone(),
         }
@@ -129,36 +136,76 @@ impl Policy {
             &self.device,
         )?;
         let emb = self.model.embed_prefix(&input);
-        let cache = {
-            let mut ctx = AdapterCtx::plain(true);
-            self.model.encode_embedded(emb.clone(), &input, &mut ctx)
+        let adapter = self
+            .cfg
+            .adapter
+            .as_ref()
+            .map(|a| (a.kind, a.reference_route_modes));
+        // Fast path (PhaseLoRA family): the host router and the host merge run on a second
+        // thread while the backend runs the prefix transformer. Both are pure functions of their
+        // inputs, so the result does not depend on the scheduling.
+        let fast = match (&self.host_router, &self.merger, adapter) {
+            (Some(hr), Some(mg), Some((kind, reference)))
+                if kind != crate::adapters::AdapterKind::RandomDescriptors =>
+            {
+                let pool = crate::host_router::prefix_summary(
+                    &crate::model_io::host_vec(emb.clone()),
+                    &crate::model_io::host_vec(input.prefix_valid.clone()),
+                );
+                let features = crate::router::history_features(history);
+                Some((hr, mg, kind, reference, pool, features))
+            }
+            _ => None,
         };
+        let (cache, routed) = std::thread::scope(|scope| {
+            let job = fast.map(|(hr, mg, kind, reference, pool, features)| {
+                let state = &state;
+                scope.spawn(move || {
+                    let (p, e) = hr.descriptors(&pool, state, &features);
+                    let w = mg.merged_weights(kind.route_coefficients(p, e, reference));
+                    (p, e, w)
+                })
+            });
+            let mut ctx = AdapterCtx::plain(true);
+            let cache = self.model.encode_embedded(emb.clone(), &input, &mut ctx);
+            let routed = job.map(|j| j.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            (cache, routed)
+        });
         // One (P̂, Ê) per chunk (Sec. 3.2): merge the descriptor-dependent adapters once, then
         // run the Euler steps on the merged weights.
-        let routed =
-            crate::train::descriptors(&self.model, &self.cfg, &emb, &input, &mut self.rng, false)
-                .and_then(|(d, _)| {
-                    let a = self.cfg.adapter.as_ref()?;
-                    let route =
-                        Route::new(a.kind, d.p.clone(), d.e.clone(), a.reference_route_modes);
-                    let p = crate::model_io::host_vec(d.p).first().copied();
-                    let e = crate::model_io::host_vec(d.e).first().copied();
-                    let merged = match (&self.merger, p, e) {
-                        (Some(mg), Some(p), Some(e)) => mg.merge(
+        let mut ctx = AdapterCtx::plain(true);
+        let (p_hat, e_hat, merged) = match (routed, &self.merger) {
+            (Some((p, e, w)), Some(mg)) => (Some(p), Some(e), Some(mg.install(&self.model, w))),
+            _ => match self.descriptors(&emb, &input, &state, history) {
+                Some((p, e)) => {
+                    let a = self
+                        .cfg
+                        .adapter
+                        .as_ref()
+                        .expect("descriptors imply an adapter");
+                    let merged = match &self.merger {
+                        Some(mg) => mg.merge(
                             &self.model,
                             a.kind.route_coefficients(p, e, a.reference_route_modes),
                         ),
-                        _ => crate::merge::merge_route(&self.model, &route),
+                        None => {
+                            let t = |v: f32| {
+                                burn::tensor::Tensor::<1>::from_data(
+                                    burn::tensor::TensorData::new(vec![v], [1]),
+                                    &self.device,
+                                )
+                            };
+                            let route = Route::new(a.kind, t(p), t(e), a.reference_route_modes);
+                            let merged = crate::merge::merge_route(&self.model, &route);
+                            ctx.route = Some(route);
+                            merged
+                        }
                     };
-                    Some((route, merged, p, e))
-                });
-        let mut ctx = AdapterCtx::plain(true);
-        let (mut p_hat, mut e_hat) = (None, None);
-        let merged = routed.map(|(route, merged, p, e)| {
-            ctx.route = Some(route);
-            (p_hat, e_hat) = (p, e);
-            merged
-        });
+                    (Some(p), Some(e), Some(merged))
+                }
+                None => (None, None, None),
+            },
+        };
         let noise = crate::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
@@ -191,5 +238,31 @@ impl Policy {
             },
             normalised,
         ))
+    }
+
+    /// `(P̂, Ê)` of one observation (methods with descriptors): the host router when the model
+    /// has a router, the tensor path otherwise (random descriptors draw from the policy RNG).
+    fn descriptors(
+        &mut self,
+        emb: &burn::tensor::Tensor<3>,
+        input: &crate::model::ModelInput,
+        state: &[f32],
+        history: &[[f32; 7]],
+    ) -> Option<(f32, f32)> {
+        let kind = self.cfg.adapter.as_ref()?.kind;
+        if let Some(hr) = &self.host_router
+            && kind != crate::adapters::AdapterKind::RandomDescriptors
+        {
+            let pool = crate::host_router::prefix_summary(
+                &crate::model_io::host_vec(emb.clone()),
+                &crate::model_io::host_vec(input.prefix_valid.clone()),
+            );
+            return Some(hr.descriptors(&pool, state, &crate::router::history_features(history)));
+        }
+        let (d, _) =
+            crate::train::descriptors(&self.model, &self.cfg, emb, input, &mut self.rng, false)?;
+        let p = crate::model_io::host_vec(d.p).first().copied()?;
+        let e = crate::model_io::host_vec(d.e).first().copied()?;
+        Some((p, e))
     }
 }

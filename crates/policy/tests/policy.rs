@@ -310,3 +310,70 @@ fn closed_loop_inference_uses_and_resets_the_online_history() {
     assert!(policy.infer(&bad).is_err());
     let _ = checkpoint::CHECKPOINT_VERSION;
 }
+
+#[test]
+fn policy_host_fast_path_matches_the_tensor_path() {
+    // `Policy` runs the router and the per-chunk merge on the host (on a second thread). The
+    // descriptors and the chunk must equal the tensor path: router on tensors, `merge_route`,
+    // the same noise.
+    use phaselora_policy::adapters::{AdapterCtx, Route};
+    let (_d, set) = synth("fastpath", 2, 10);
+    let dev = Device::flex();
+    for kind in [AdapterKind::Phaselora, AdapterKind::NoPe] {
+        let cfg = with_adapter(&tiny(&set), kind);
+        let model = VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev);
+        let model = model.map(&mut PathMapper::new(Randomise(SeededRng::new(4))));
+        let mut policy = Policy::from_parts(
+            cfg.clone(),
+            model.clone(),
+            set.norm.clone(),
+            set.tokenizer.clone(),
+            &dev,
+        );
+        let s = set.dataset.read_step(0, 3).unwrap();
+        let obs = Observation {
+            images: s.images.clone(),
+            state: s.state.clone(),
+            instruction: "move to the red square".into(),
+        };
+        let history: Vec<[f32; 7]> = (0..cfg.history_len())
+            .map(|k| [0.05 * k as f32, -0.02 * k as f32, 0.1, 0.0, 0.0, 0.0, 1.0])
+            .collect();
+        policy.reset(3);
+        let (chunk, normalised) = policy.infer_with_history(&obs, &history).unwrap();
+
+        let model = phaselora_policy::merge::merge_static(model);
+        let mut state = s.state.clone();
+        set.norm.state.normalise(&mut state);
+        let input = dataset::build_input(
+            &cfg,
+            &set.tokenizer,
+            &[(&s.images, &state, &obs.instruction)],
+            std::slice::from_ref(&history),
+            None,
+            &dev,
+        )
+        .unwrap();
+        let emb = model.embed_prefix(&input);
+        let cache = model.encode_embedded(emb.clone(), &input, &mut AdapterCtx::plain(true));
+        let mut rng = SeededRng::derived(3, "inference");
+        let (d, _) =
+            phaselora_policy::train::descriptors(&model, &cfg, &emb, &input, &mut rng, false)
+                .unwrap();
+        let (p, e) = (host_vec(d.p.clone())[0], host_vec(d.e.clone())[0]);
+        assert!((chunk.p_hat.unwrap() - p).abs() < 1e-5, "{kind}: P̂");
+        assert!((chunk.e_hat.unwrap() - e).abs() < 1e-5, "{kind}: Ê");
+        let route = Route::new(kind, d.p, d.e, false);
+        let merged = phaselora_policy::merge::merge_route(&model, &route);
+        let noise = phaselora_policy::flow::noise(&mut rng, [1, cfg.horizon, 7], &dev);
+        let x =
+            host_vec(merged.sample(&cache, noise, cfg.euler_steps, &mut AdapterCtx::plain(true)));
+        let diff = normalised
+            .iter()
+            .flatten()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(diff < 1e-3, "{kind}: chunk differs by {diff}");
+    }
+}

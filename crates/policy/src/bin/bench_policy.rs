@@ -3,8 +3,10 @@
 //! backend unless `--device` says otherwise. Training: medians over `--runs` (≥ 5) steps per
 //! adapter after one warm-up, round-robin over the adapters. Inference: `--runs` bursts of 5
 //! consecutive chunks per adapter (as in a closed-loop rollout, after one warm-up chunk),
-//! round-robin; median over all timed chunks. Prints a table and ONE JSON object on the last
-//! stdout line.
+//! round-robin; median over all timed chunks. With `lora` among the adapters it also reports
+//! paired ratios: the median over runs (bursts) of each step (burst mean) divided by LoRA's of the
+//! same round, which cancels slow drifts of a shared machine. Prints a table and ONE JSON object
+//! on the last stdout line.
 
 use anyhow::Result;
 use clap::Parser;
@@ -46,6 +48,14 @@ struct Args {
 
 /// Timed chunks per inference burst.
 const INFER_BURST: usize = 5;
+
+/// Mean chunk time of each inference burst.
+fn burst_means(chunks: &[f64]) -> Vec<f64> {
+    chunks
+        .chunks(INFER_BURST)
+        .map(|b| b.iter().sum::<f64>() / b.len() as f64)
+        .collect()
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -141,14 +151,36 @@ fn main() -> Result<()> {
             }
         }
     }
+    // Paired ratios against LoRA: each run (training) and each burst (inference) is compared
+    // with LoRA's run or burst of the same round, so slow drifts of a shared machine cancel.
+    let lora = variants
+        .iter()
+        .find(|v| v.0 == "lora")
+        .map(|v| (v.3.clone(), burst_means(&v.4)));
+    let paired =
+        |mine: &[f64], base: &[f64]| median(mine.iter().zip(base).map(|(a, b)| a / b).collect());
+    println!(
+        "{:<20} {:>14} {:>18} {:>16} {:>16}",
+        "adapter", "train step ms", "inference chunk ms", "step / lora", "chunk / lora"
+    );
     let mut results = serde_json::Map::new();
     for (name, _, _, train_ms, infer_ms) in variants {
+        let ratios = lora
+            .as_ref()
+            .map(|(lt, li)| (paired(&train_ms, lt), paired(&burst_means(&infer_ms), li)));
         let (tm, im) = (median(train_ms), median(infer_ms));
-        println!("{name:<20} {tm:>14.1} {im:>18.2}");
-        results.insert(
-            name.clone(),
-            serde_json::json!({"train_step_ms": tm, "infer_chunk_ms": im}),
+        let show = |r: Option<f64>| r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "-".into());
+        println!(
+            "{name:<20} {tm:>14.1} {im:>18.2} {:>16} {:>16}",
+            show(ratios.map(|r| r.0)),
+            show(ratios.map(|r| r.1))
         );
+        let mut entry = serde_json::json!({"train_step_ms": tm, "infer_chunk_ms": im});
+        if let Some((rt, ri)) = ratios {
+            entry["train_step_vs_lora_paired"] = serde_json::json!(rt);
+            entry["infer_chunk_vs_lora_paired"] = serde_json::json!(ri);
+        }
+        results.insert(name.clone(), entry);
     }
     let _ = std::fs::remove_dir_all(&tmp);
     let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "results": results});
