@@ -39,6 +39,41 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
+    if names.first().map(String::as_str) == Some("copy") {
+        let dev = Device::flex();
+        for n in [2048usize, 16384, 131072] {
+            let t = phaselora_policy::rng::SeededRng::new(1).normal_tensor([n], 1.0, &dev);
+            let reps = 4_000_000 / n;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                let _ = t.clone().into_data();
+            }
+            let a = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                let _ = phaselora_policy::model_io::host_vec(t.clone());
+            }
+            let b = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            let v = vec![0.5f32; n];
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                let _ = burn::tensor::Tensor::<1>::from_data(
+                    burn::tensor::TensorData::new(v.clone(), [n]),
+                    &dev,
+                );
+            }
+            let c = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                let _ = v.clone();
+            }
+            let d = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            println!(
+                "n {n}: into_data {a:.2} ns/elem, host_vec {b:.2}, from_data(+clone) {c:.2}, vec clone {d:.2}"
+            );
+        }
+        return Ok(());
+    }
     if names.first().map(String::as_str) == Some("rec1") {
         let gx = vec![0.01f32; 30 * 384];
         let wh = vec![0.01f32; 128 * 384];

@@ -31,6 +31,7 @@ pub mod phaselora_op;
 pub mod policy;
 pub mod rng;
 pub mod router;
+pub(crate) mod simd;
 pub mod tokenizer;
 pub mod train;
 pub mod update_direction;

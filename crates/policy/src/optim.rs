@@ -13,6 +13,7 @@
 //! values and one upload of the new values per step.
 
 use crate::model_io::{MapAction, ParamFn, PathMapper};
+use crate::simd::{Isa, isa, simd_dispatch};
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Gradients, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -76,8 +77,6 @@ struct FlatMoments {
     layout: Vec<(String, usize)>,
     m: Vec<f32>,
     v: Vec<f32>,
-    /// Per-element L2 gradient coefficients `2λ` (0 off the selected parameters), by `λ`.
-    l2: Option<(f32, Vec<f32>)>,
 }
 
 /// An L2 penalty `λ Σ ||θ||²` over selected parameters, applied by the optimizer as its exact
@@ -194,30 +193,86 @@ impl ParamFn for WriteBack {
     }
 }
 
-/// `2λ` on the elements of selected parameters, 0 elsewhere, over `layout`.
-fn l2_coefficients(layout: &[(String, usize)], p: L2Penalty) -> Vec<f32> {
-    let mut c = Vec::with_capacity(layout.iter().map(|(_, n)| n).sum());
-    for (path, n) in layout {
-        let v = if (p.select)(path) {
-            2.0 * p.weight
-        } else {
-            0.0
-        };
-        c.extend(std::iter::repeat_n(v, *n));
+/// Independent partial sums per block: a fixed summation order (so results do not depend on the
+/// thread count) that still vectorises.
+const LANES: usize = 16;
+
+/// `(Σ c θ², Σ (g + c θ)²)` of one parameter, adding the L2 gradient `c θ` (`c = 2λ`, or 0) to
+/// `g` in place.
+#[inline(always)]
+fn l2_and_norm_body(g: &mut [f32], v: &[f32], c: f32) -> (f64, f64) {
+    let (mut l2, mut sq) = ([0.0f64; LANES], [0.0f64; LANES]);
+    let done = g.len() / LANES * LANES;
+    let (gh, gt) = g.split_at_mut(done);
+    let (vh, vt) = v.split_at(done);
+    for (g, v) in gh.chunks_exact_mut(LANES).zip(vh.chunks_exact(LANES)) {
+        for (((g, &v), l), s) in g.iter_mut().zip(v).zip(&mut l2).zip(&mut sq) {
+            let wv = c * v;
+            *l += (wv * v) as f64;
+            *g += wv;
+            *s += (*g as f64) * (*g as f64);
+        }
     }
-    c
+    for (((g, &v), l), s) in gt.iter_mut().zip(vt).zip(&mut l2).zip(&mut sq) {
+        let wv = c * v;
+        *l += (wv * v) as f64;
+        *g += wv;
+        *s += (*g as f64) * (*g as f64);
+    }
+    (l2.iter().sum(), sq.iter().sum())
 }
 
-/// Elements per block of the fused update (fixed, so sums do not depend on the thread count).
-const BLOCK: usize = 1 << 14;
+simd_dispatch!(l2_and_norm_body, l2_and_norm_avx512, l2_and_norm_avx2, (g: &mut [f32], v: &[f32], c: f32) -> (f64, f64));
 
-/// Appends the elements of a flattened tensor to `out`.
-fn extend_host(out: &mut Vec<f32>, t: &Tensor<1>) {
-    let d = t.clone().into_data().convert::<f32>();
-    match d.as_slice::<f32>() {
-        Ok(s) => out.extend_from_slice(s),
-        Err(_) => out.extend(d.iter::<f32>()),
+/// Per-step constants of the AdamW update.
+struct UpdateConsts {
+    clip: f32,
+    b1: f32,
+    b2: f32,
+    /// `1 / (1 − β1^t)`.
+    inv_c1: f32,
+    /// `1 / (1 − β2^t)`.
+    inv_c2: f32,
+    eps: f32,
+    lr: f32,
+    /// `1 − lr · wd`.
+    decay: f32,
+}
+
+/// `m ← β1 m + (1 − β1) g`, `v ← β2 v + (1 − β2) g²`,
+/// `x ← x (1 − lr wd) − lr m̂ / (√v̂ + ε)` over one parameter (`g` scaled by `clip` first).
+#[inline(always)]
+fn adamw_body(x: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: &UpdateConsts) {
+    for (((x, &g), m), v) in x.iter_mut().zip(g).zip(m).zip(v) {
+        let g = g * k.clip;
+        *m = *m * k.b1 + g * (1.0 - k.b1);
+        *v = *v * k.b2 + (g * g) * (1.0 - k.b2);
+        let upd = (*m * k.inv_c1) / ((*v * k.inv_c2).sqrt() + k.eps) * k.lr;
+        *x = *x * k.decay - upd;
     }
+}
+
+simd_dispatch!(adamw_body, adamw_avx512, adamw_avx2, (x: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: &UpdateConsts));
+
+/// Host copy of a flattened tensor (one copy out of the backend).
+fn host(t: &Tensor<1>) -> Vec<f32> {
+    // Converted to f32 first, so only a failed storage read can fail, as in `host_vec`.
+    t.clone()
+        .into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .unwrap_or_default()
+}
+
+/// Splits `v` into consecutive mutable pieces of the given lengths.
+fn split_mut<'a>(mut v: &'a mut [f32], lens: &[usize]) -> Vec<&'a mut [f32]> {
+    let mut out = Vec::with_capacity(lens.len());
+    for &n in lens {
+        let (head, tail) = v.split_at_mut(n);
+        out.push(head);
+        v = tail;
+    }
+    out
 }
 
 impl AdamW {
@@ -231,17 +286,13 @@ impl AdamW {
         }
     }
 
-    /// Moments of `layout`, end to end (and the cached L2 coefficients): those of the last step
-    /// when the trainable set is the same, otherwise re-assembled (zeros for parameters without
-    /// moments yet, which gives the first-step moments `(1 − β) g` exactly).
-    #[allow(clippy::type_complexity)]
-    fn moments_for(
-        &mut self,
-        layout: &[(String, usize)],
-    ) -> (Vec<f32>, Vec<f32>, Option<(f32, Vec<f32>)>) {
+    /// Moments of `layout`, end to end: those of the last step when the trainable set is the
+    /// same, otherwise re-assembled (zeros for parameters without moments yet, which gives the
+    /// first-step moments `(1 − β) g` exactly).
+    fn moments_for(&mut self, layout: &[(String, usize)]) -> Moments {
         if let Some(f) = self.flat.take() {
             if f.layout == layout {
-                return (f.m, f.v, f.l2);
+                return (f.m, f.v);
             }
             self.parked.extend(f.split());
         }
@@ -259,7 +310,7 @@ impl AdamW {
                 }
             }
         }
-        (ms, vs, None)
+        (ms, vs)
     }
 
     /// One update of every trainable parameter of `m` that has a gradient. Returns the updated
@@ -291,44 +342,36 @@ impl AdamW {
         };
         let layout: Vec<(String, usize)> =
             g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
-        let total: usize = layout.iter().map(|(_, n)| n).sum();
-        let (mut grad, mut values) = (Vec::with_capacity(total), Vec::with_capacity(total));
-        for (p, _) in &layout {
-            extend_host(&mut grad, &g[p]);
-            extend_host(&mut values, &vals[p]);
-        }
-        let (mut mo, mut vo, l2_cached) = self.moments_for(&layout);
-        // One pass: the L2 gradient 2λθ is added (its value λ Σ θ² = ½ Σ (2λθ) θ summed), and
-        // the squared norm of the total gradient accumulated, per block in f64.
+        let lens: Vec<usize> = layout.iter().map(|(_, n)| *n).collect();
+        // Per parameter: gradient, value and L2 coefficient 2λ (0 when not penalised).
         let penalty = l2.filter(|p| p.weight != 0.0);
-        let coef = penalty.map(|p| match l2_cached {
-            Some((w, c)) if w == p.weight => c,
-            _ => l2_coefficients(&layout, p),
-        });
-        let parts: Vec<(f64, f64)> = match &coef {
-            Some(coef) => grad
-                .par_chunks_mut(BLOCK)
-                .zip(values.par_chunks(BLOCK))
-                .zip(coef.par_chunks(BLOCK))
-                .map(|((g, v), c)| {
-                    let (mut l2v, mut sq) = (0.0f64, 0.0f64);
-                    for ((g, &v), &c) in g.iter_mut().zip(v).zip(c) {
-                        let wv = c * v;
-                        l2v += (wv * v) as f64;
-                        *g += wv;
-                        sq += (*g as f64) * (*g as f64);
-                    }
-                    (l2v, sq)
-                })
-                .collect(),
-            None => grad
-                .par_chunks(BLOCK)
-                .map(|g| (0.0, g.iter().map(|&v| (v as f64) * (v as f64)).sum()))
-                .collect(),
-        };
+        let mut params: Vec<(Vec<f32>, Vec<f32>, f32)> = layout
+            .par_iter()
+            .map(|(p, _)| {
+                let c = match penalty {
+                    Some(l2) if (l2.select)(p) => 2.0 * l2.weight,
+                    _ => 0.0,
+                };
+                (host(&g[p]), host(&vals[p]), c)
+            })
+            .collect();
+        drop((g, vals));
+        let isa = isa();
+        // Pass 1: L2 gradient, its value (λ Σ θ² = ½ Σ (2λθ) θ) and the squared global norm,
+        // per parameter in f64, summed in path order.
+        let parts: Vec<(f64, f64)> = params
+            .par_iter_mut()
+            .map(|(g, v, c)| match isa {
+                // SAFETY: the CPU has the feature (checked by `isa()`).
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx512 => unsafe { l2_and_norm_avx512(g, v, *c) },
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx2 => unsafe { l2_and_norm_avx2(g, v, *c) },
+                Isa::Base => l2_and_norm_body(g, v, *c),
+            })
+            .collect();
         let l2_value = (0.5 * parts.iter().map(|p| p.0).sum::<f64>()) as f32;
         let norm = parts.iter().map(|p| p.1).sum::<f64>().sqrt() as f32;
-        let l2_keep = penalty.zip(coef).map(|(p, c)| (p.weight, c));
         let s = self.settings.clone();
         let clip = if s.clip_norm > 0.0 && norm > s.clip_norm {
             s.clip_norm / (norm + 1e-6)
@@ -337,32 +380,37 @@ impl AdamW {
         };
         let t = self.steps as i32;
         let lr = lr as f32;
-        let (b1, b2) = (s.beta1, s.beta2);
-        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
-        let decay = 1.0 - lr * s.weight_decay;
-        values
-            .par_chunks_mut(BLOCK)
-            .zip(grad.par_chunks(BLOCK))
-            .zip(mo.par_chunks_mut(BLOCK))
-            .zip(vo.par_chunks_mut(BLOCK))
-            .for_each(|(((x, g), m), v)| {
-                for (((x, &g), m), v) in x.iter_mut().zip(g).zip(m).zip(v) {
-                    let g = if clip != 1.0 { g * clip } else { g };
-                    *m = *m * b1 + g * (1.0 - b1);
-                    *v = *v * b2 + (g * g) * (1.0 - b2);
-                    let upd = (*m / c1) / ((*v / c2).sqrt() + s.eps) * lr;
-                    *x = *x * decay - upd;
-                }
+        let k = UpdateConsts {
+            clip,
+            b1: s.beta1,
+            b2: s.beta2,
+            inv_c1: 1.0 / (1.0 - s.beta1.powi(t)),
+            inv_c2: 1.0 / (1.0 - s.beta2.powi(t)),
+            eps: s.eps,
+            lr,
+            decay: 1.0 - lr * s.weight_decay,
+        };
+        // Pass 2: the update, in place in the value copies.
+        let (mut mo, mut vo) = self.moments_for(&layout);
+        params
+            .par_iter_mut()
+            .zip(split_mut(&mut mo, &lens))
+            .zip(split_mut(&mut vo, &lens))
+            .for_each(|(((g, x, _), m), v)| match isa {
+                // SAFETY: as above.
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx512 => unsafe { adamw_avx512(x, g, m, v, &k) },
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx2 => unsafe { adamw_avx2(x, g, m, v, &k) },
+                Isa::Base => adamw_body(x, g, m, v, &k),
             });
-        let mut off = 0;
         let pieces: BTreeMap<String, Tensor<1>> = layout
             .iter()
-            .map(|(p, n)| {
-                let piece = values[off..off + n].to_vec();
-                off += n;
+            .zip(params)
+            .map(|((p, n), (_, x, _))| {
                 (
                     p.clone(),
-                    Tensor::from_data(TensorData::new(piece, [*n]), &device),
+                    Tensor::from_data(TensorData::new(x, [*n]), &device),
                 )
             })
             .collect();
@@ -370,7 +418,6 @@ impl AdamW {
             layout,
             m: mo,
             v: vo,
-            l2: l2_keep,
         });
         let m = m.map(&mut PathMapper::new(WriteBack { values: pieces }));
         (

@@ -11,6 +11,7 @@
 //! Layouts (row-major): `gx: [b, t, 3h]`, `w_h: [h, 3h]` (Burn's `y = x W` layout), `b_h: [3h]`.
 
 use crate::host_gemm::{View, matmul};
+use crate::simd::{Isa, isa, simd_dispatch};
 
 /// Samples per independent work item. Fixed (not derived from the thread count), so results are
 /// bitwise the same on any number of threads.
@@ -114,25 +115,6 @@ fn gates_backward_body(
     }
 }
 
-/// Runs `$body(args)` compiled for the best instruction set this CPU has (AVX-512, AVX2 or the
-/// baseline). No FMA contraction happens in any version, so all give identical results.
-macro_rules! simd_dispatch {
-    ($body:ident, $avx512:ident, $avx2:ident, ($($arg:ident: $ty:ty),*)) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        #[allow(clippy::too_many_arguments)]
-        fn $avx512($($arg: $ty),*) {
-            $body($($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        #[allow(clippy::too_many_arguments)]
-        fn $avx2($($arg: $ty),*) {
-            $body($($arg),*)
-        }
-    };
-}
-
 /// `out = x W` for one row `x: [h]` and `W: [h, g]` (`g = out.len()`), four rows of `W` at a
 /// time so that `out` is loaded and stored once per four rows.
 #[inline(always)]
@@ -160,28 +142,6 @@ fn row_times_matrix_body(x: &[f32], w: &[f32], out: &mut [f32]) {
 simd_dispatch!(row_times_matrix_body, row_times_matrix_avx512, row_times_matrix_avx2, (x: &[f32], w: &[f32], out: &mut [f32]));
 simd_dispatch!(gates_body, gates_avx512, gates_avx2, (h: usize, gx: &[f32], gh: &[f32], b_h: &[f32], hs: &mut [f32], r_out: &mut [f32], z_out: &mut [f32], n_out: &mut [f32], ghn_out: &mut [f32]));
 simd_dispatch!(gates_backward_body, gates_backward_avx512, gates_backward_avx2, (h: usize, dh: &[f32], hp: &[f32], r: &[f32], z: &[f32], n: &[f32], ghn: &[f32], dgx: &mut [f32], dgh: &mut [f32], dh_prev: &mut [f32]));
-
-#[derive(Clone, Copy)]
-enum Isa {
-    Base,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-fn isa() -> Isa {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return Isa::Avx512;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Isa::Avx2;
-        }
-    }
-    Isa::Base
-}
 
 /// Shapes of one fused GRU call.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
