@@ -4,7 +4,7 @@
 //! `cargo run --release -p phaselora-policy --example profile_step -- lora phaselora` prints the
 //! forward / backward / optimizer split of a batch-32 step per adapter; without arguments it
 //! times the fused GRU kernel, the router, and the pieces of a PhaseLoRA inference chunk.
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
@@ -74,6 +74,12 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if names.first().map(String::as_str) == Some("kernels") {
+        for _ in 0..10 {
+            kernel_timing();
+        }
+        return Ok(());
+    }
     if names.first().map(String::as_str) == Some("rec1") {
         let gx = vec![0.01f32; 30 * 384];
         let wh = vec![0.01f32; 128 * 384];
@@ -99,6 +105,27 @@ fn main() -> anyhow::Result<()> {
         kernel_timing();
         router_timing();
         infer_timing()?;
+    }
+    if let Some(kind) = names.first().and_then(|n| n.strip_prefix("steps:")) {
+        // A few plain training steps (for `valgrind --tool=callgrind
+        // --toggle-collect='*step_on_batch*'`: instruction counts per function, immune to the
+        // timing noise of a shared machine).
+        let kind = AdapterKind::parse(kind).expect("adapter name");
+        let mut cfg = base.clone();
+        cfg.adapter = Some(AdapterSettings::new(kind, 8, 16));
+        let tc = TrainConfig {
+            batch_size: 32,
+            augment: false,
+            warmup: 0,
+            lr: 1e-4,
+            ..TrainConfig::default()
+        };
+        let mut tr = Trainer::finetune(VlaModel::new(&base, 0, &ad), cfg, tc, &ad)?;
+        for _ in 0..3 {
+            tr.step_on_batch(&batch)?;
+        }
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Ok(());
     }
     for name in &names {
         let (name_k, noreg) = match name.strip_suffix("_noreg") {
@@ -145,7 +172,7 @@ fn main() -> anyhow::Result<()> {
                 &cache.embeddings,
                 &batch.input,
                 &mut tr.rng,
-                std::env::var_os("NO_DROPOUT").is_none(),
+                true,
             );
             let (t4, t5) = if let Some((d, true)) = d {
                 let s = d.p.clone().sum() + d.e.clone().sum();
@@ -158,57 +185,6 @@ fn main() -> anyhow::Result<()> {
                 (0.0, 0.0)
             };
             let _ = t_enc;
-            if std::env::var_os("SPLIT").is_some() {
-                let router = tr.model.router.as_ref().unwrap();
-                let t = Instant::now();
-                let pool = VlaModel::prefix_summary(&cache.embeddings, &batch.input.prefix_valid);
-                let _ = phaselora_policy::model_io::host_vec(
-                    pool.clone().slice([0..1, 0..1]).reshape([1]),
-                );
-                let tp = t.elapsed().as_secs_f64() * 1e3;
-                let t = Instant::now();
-                let out = router.forward(pool.clone(), None, batch.input.history.clone(), None);
-                let s = out.p.sum() + out.e.sum();
-                let _ = phaselora_policy::model_io::host_vec(s.clone());
-                let tf = t.elapsed().as_secs_f64() * 1e3;
-                let t = Instant::now();
-                let _g = s.backward();
-                let tb = t.elapsed().as_secs_f64() * 1e3;
-                let pool2 = pool.clone().detach();
-                let t = Instant::now();
-                let out = router.forward(pool2, None, batch.input.history.clone(), None);
-                let s = out.p.sum() + out.e.sum();
-                let _ = phaselora_policy::model_io::host_vec(s.clone());
-                let tf2 = t.elapsed().as_secs_f64() * 1e3;
-                let t = Instant::now();
-                let _g = s.backward();
-                let tb2 = t.elapsed().as_secs_f64() * 1e3;
-                let xr =
-                    phaselora_policy::rng::SeededRng::new(5).normal_tensor([32, 30, 128], 1.0, &ad);
-                let t = Instant::now();
-                let h = router.gru.last_state(xr.clone());
-                let _ = phaselora_policy::model_io::host_vec(
-                    h.clone().slice([0..1, 0..1]).reshape([1]),
-                );
-                let tg = t.elapsed().as_secs_f64() * 1e3;
-                let t = Instant::now();
-                let _g = h.sum().backward();
-                let tgb = t.elapsed().as_secs_f64() * 1e3;
-                let t = Instant::now();
-                let y = router.action_proj.forward(batch.input.history.clone());
-                let _ =
-                    phaselora_policy::model_io::host_vec(y.slice([0..1, 0..1, 0..1]).reshape([1]));
-                let ta = t.elapsed().as_secs_f64() * 1e3;
-                eprintln!(
-                    "gru {tg:.2} / {tgb:.2} action_proj {ta:.2} hist rg {}",
-                    batch.input.history.is_require_grad()
-                );
-                eprintln!(
-                    "split pool {tp:.2} fwd {tf:.2} bwd {tb:.2} | detached pool fwd {tf2:.2} bwd {tb2:.2} | emb dims {:?} rg {}",
-                    cache.embeddings.dims(),
-                    cache.embeddings.is_require_grad()
-                );
-            }
             if run > 0 {
                 f.push(t1);
                 b.push(t2);
@@ -256,20 +232,42 @@ pub fn kernel_timing() {
         bw.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!("kernel fwd {:.2} ms bwd {:.2} ms", med(f), med(bw));
-    let x: Vec<f32> = (0..32 * 30 * 128)
+    use phaselora_policy::gru_kernel::input::{self, InputDims, InputParams};
+    let id = InputDims {
+        batch: 32,
+        steps: 30,
+        features: 23,
+        hidden: 128,
+    };
+    let f: Vec<f32> = (0..960 * 23)
         .map(|i| ((i * 31) % 100) as f32 / 100.0)
         .collect();
+    let pm: Vec<f32> = (0..23 * 128)
+        .map(|i| ((i * 17) % 100) as f32 / 1000.0)
+        .collect();
+    let bp = vec![0.01f32; 128];
+    let c = vec![0.1f32; 32 * 128];
+    let mask: Vec<f32> = (0..960 * 128)
+        .map(|i| if (i * 7919) % 10 == 0 { 0.0 } else { 1.0 / 0.9 })
+        .collect();
+    let prm = InputParams {
+        p: &pm,
+        b_p: &bp,
+        c: &c,
+        w_i: &w,
+        b_i: &b,
+    };
     let (mut p, mut pb) = (vec![], vec![]);
     for _ in 0..20 {
         let t = Instant::now();
-        let g = gru_kernel::input_projection(960, 128, &x, &w, &b);
+        let (g, tape) = input::forward(id, &f, &prm, Some(&mask));
         p.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
-        let _ = gru_kernel::input_projection_backward(960, 128, &x, &w, &g);
+        let _ = input::backward(id, &f, &prm, Some(&mask), &tape, &g);
         pb.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!(
-        "input projection fwd {:.2} ms bwd {:.2} ms",
+        "input side (projection, dropout, W_i) fwd {:.2} ms bwd {:.2} ms",
         med(p),
         med(pb)
     );
@@ -285,35 +283,33 @@ pub fn router_timing() {
     let router = Router::new(128, None, 128, &mut rng, &dev);
     let pool = rng.normal_tensor([32, 128], 1.0, &dev);
     let feats = rng.normal_tensor([32, 30, 23], 1.0, &dev);
-    let x = rng.normal_tensor([32, 30, 128], 1.0, &dev).require_grad();
-    let (mut a, mut b, mut c, mut d, mut e) = (vec![], vec![], vec![], vec![], vec![]);
+    let keep: Vec<f32> = (0..32 * 30 * 128)
+        .map(|_| if rng.uniform() < 0.9 { 1.0 / 0.9 } else { 0.0 })
+        .collect();
+    let mask = Tensor::<3>::from_data(burn::tensor::TensorData::new(keep, [32, 30, 128]), &dev);
+    let (mut a, mut b, mut c, mut d) = (vec![], vec![], vec![], vec![]);
     for _ in 0..15 {
-        let t = Instant::now();
-        let out = router.forward(pool.clone(), None, feats.clone(), None);
-        let _ = host_vec(out.p.clone());
-        a.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
-        let _g = (out.p + out.e).sum().backward();
-        b.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
-        let h = router.gru.last_state(x.clone());
-        let _ = host_vec(h.clone().slice([0..1, 0..1]).reshape([1]));
-        c.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
-        let _g = h.sum().backward();
-        d.push(t.elapsed().as_secs_f64() * 1e3);
-        let t = Instant::now();
-        let y = router.action_proj.forward(feats.clone());
-        let _ = host_vec(y.slice([0..1, 0..1, 0..1]).reshape([1]));
-        e.push(t.elapsed().as_secs_f64() * 1e3);
+        for (fused, fw, bw) in [(true, &mut a, &mut b), (false, &mut c, &mut d)] {
+            let t = Instant::now();
+            let args = (pool.clone(), None, feats.clone(), Some(mask.clone()));
+            let out = if fused {
+                router.forward(args.0, args.1, args.2, args.3)
+            } else {
+                router.forward_composed(args.0, args.1, args.2, args.3)
+            };
+            let _ = host_vec(out.p.clone());
+            fw.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let _g = (out.p + out.e).sum().backward();
+            bw.push(t.elapsed().as_secs_f64() * 1e3);
+        }
     }
     println!(
-        "router fwd {:.2} bwd {:.2} | gru fwd {:.2} bwd {:.2} | action_proj {:.2}",
+        "router with dropout: fused fwd {:.2} bwd {:.2} ms | composed fwd {:.2} bwd {:.2} ms",
         med(a),
         med(b),
         med(c),
-        med(d),
-        med(e)
+        med(d)
     );
 }
 

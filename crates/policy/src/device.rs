@@ -36,3 +36,12 @@ pub fn parse_device(name: &str) -> Result<Device> {
         )),
     }
 }
+
+/// Whether `device` runs on the flex CPU backend (with or without autodiff): the backend the
+/// fused host ops ([`crate::router_op`], [`crate::phaselora_op`]) are implemented for.
+pub fn is_flex(device: &Device) -> bool {
+    matches!(
+        device.as_dispatch().clone().inner(),
+        burn::backend::DispatchDevice::Flex(_)
+    )
+}

@@ -7,7 +7,7 @@
 //! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
 //! adapter runs the composed ops.
 
-use crate::gru_op::is_flex;
+use crate::device::is_flex;
 use crate::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;

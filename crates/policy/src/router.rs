@@ -120,21 +120,9 @@ impl Gru {
         }
     }
 
-    /// Last hidden state of `x: [b, t, d_in]` → `[b, h]`: the fused recurrence
-    /// ([`crate::gru_op`]) on the CPU backend, the composed ops elsewhere.
+    /// Last hidden state of `x: [b, t, d_in]` → `[b, h]` (composed tensor ops; the router runs
+    /// the fused op of [`crate::router_op`] instead on the CPU backend).
     pub fn last_state(&self, x: Tensor<3>) -> Tensor<2> {
-        if let (Some(b_i), Some(b_h)) = (&self.input.bias, &self.hidden.bias)
-            && crate::gru_op::is_flex(&x.device())
-            && let Some(h) = crate::gru_op::fused_last_state(
-                x.clone(),
-                self.input.weight.val(),
-                b_i.val(),
-                self.hidden.weight.val(),
-                b_h.val(),
-            )
-        {
-            return h;
-        }
         // [b, t, 3h], input projection of all steps at once
         self.last_state_composed(self.input.forward(x))
     }
@@ -213,7 +201,9 @@ impl Router {
     }
 
     /// `pool: [b, d_p]`, `state: [b, s]`, `features: [b, t, 23]`, optional dropout keep-mask
-    /// (already scaled by `1/(1-p)`) `[b, t, hidden]`.
+    /// (already scaled by `1/(1-p)`) `[b, t, hidden]`. On the CPU backend the history projection,
+    /// dropout and GRU run as one fused op ([`crate::router_op`]); elsewhere as
+    /// [`forward_composed`](Self::forward_composed).
     pub fn forward(
         &self,
         pool: Tensor<2>,
@@ -221,17 +211,62 @@ impl Router {
         features: Tensor<3>,
         dropout: Option<Tensor<3>>,
     ) -> RouterOutput {
+        self.run(pool, state, features, dropout, true)
+    }
+
+    /// The same maths as composed tensor ops on any backend (the reference for the fused op).
+    pub fn forward_composed(
+        &self,
+        pool: Tensor<2>,
+        state: Option<Tensor<2>>,
+        features: Tensor<3>,
+        dropout: Option<Tensor<3>>,
+    ) -> RouterOutput {
+        self.run(pool, state, features, dropout, false)
+    }
+
+    fn run(
+        &self,
+        pool: Tensor<2>,
+        state: Option<Tensor<2>>,
+        features: Tensor<3>,
+        dropout: Option<Tensor<3>>,
+        allow_fused: bool,
+    ) -> RouterOutput {
         let mut c = self.prefix_proj.forward(pool);
         if let (Some(sp), Some(s)) = (&self.state_proj, state) {
             c = c + sp.forward(s);
         }
         let c = silu(c);
         let [b, hdim] = c.dims();
-        let mut x = self.action_proj.forward(features) + c.reshape([b, 1, hdim]);
-        if let Some(m) = dropout {
-            x = x.mul(m);
-        }
-        let h = self.gru.last_state(x);
+        let biases = (
+            &self.action_proj.bias,
+            &self.gru.input.bias,
+            &self.gru.hidden.bias,
+        );
+        let fused = match biases {
+            (Some(b_p), Some(b_i), Some(b_h)) if allow_fused => {
+                crate::router_op::fused_last_state(crate::router_op::RouterInputs {
+                    features: features.clone(),
+                    p: self.action_proj.weight.val(),
+                    b_p: b_p.val(),
+                    c: c.clone(),
+                    mask: dropout.clone(),
+                    w_i: self.gru.input.weight.val(),
+                    b_i: b_i.val(),
+                    w_h: self.gru.hidden.weight.val(),
+                    b_h: b_h.val(),
+                })
+            }
+            _ => None,
+        };
+        let h = fused.unwrap_or_else(|| {
+            let mut x = self.action_proj.forward(features) + c.reshape([b, 1, hdim]);
+            if let Some(m) = dropout {
+                x = x.mul(m);
+            }
+            self.gru.last_state(x)
+        });
         let p_logit = self.p_head.forward(h.clone()).reshape([b]);
         let e_logit = self.e_head.forward(h).reshape([b]);
         RouterOutput {
@@ -332,65 +367,68 @@ mod tests {
     }
 
     #[test]
-    fn fused_gru_matches_composed_values_and_gradients() {
-        use crate::model_io::host_vec;
+    fn fused_router_matches_composed_values_and_gradients() {
+        use crate::model_io::{host_vec, list_params};
         let dev = Device::flex().autodiff();
-        let mut rng = SeededRng::new(3);
-        // 19 samples: one full fused chunk and a partial one.
-        let (b, t, d, h) = (19, 6, 5, 7);
-        let gru = Gru::new(d, h, &mut rng, &dev);
-        let x = rng.normal_tensor([b, t, d], 1.0, &dev).require_grad();
-        let c = rng.normal_tensor([b, h], 1.0, &dev);
-        let run = |fused: bool| {
-            let out = if fused {
-                gru.last_state(x.clone())
-            } else {
-                gru.last_state_composed(gru.input.forward(x.clone()))
-            };
-            let grads = out.clone().mul(c.clone()).sum().backward();
-            let g = |t: Tensor<2>| host_vec(t.grad(&grads).expect("gradient"));
-            (
-                host_vec(out),
-                host_vec(x.grad(&grads).expect("x gradient")),
-                g(gru.input.weight.val()),
-                host_vec(
-                    gru.input
-                        .bias
-                        .as_ref()
-                        .unwrap()
-                        .val()
-                        .grad(&grads)
-                        .expect("input bias gradient"),
-                ),
-                g(gru.hidden.weight.val()),
-                host_vec(
-                    gru.hidden
-                        .bias
-                        .as_ref()
-                        .unwrap()
-                        .val()
-                        .grad(&grads)
-                        .expect("bias gradient"),
-                ),
-            )
-        };
-        let (f, c_) = (run(true), run(false));
-        let close = |name: &str, a: &[f32], b: &[f32]| {
-            assert_eq!(a.len(), b.len(), "{name}");
-            for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                assert!(
-                    (x - y).abs() < 2e-5 * (1.0 + y.abs()),
-                    "{name}[{i}]: {x} vs {y}"
-                );
+        for state_input in [false, true] {
+            let mut rng = SeededRng::new(3);
+            // 19 samples: one full fused chunk and a partial one.
+            let (b, t, dp, s, h) = (19, 6, 9, 4, 7);
+            let router = Router::new(dp, state_input.then_some(s), h, &mut rng, &dev);
+            let pool = rng.normal_tensor([b, dp], 1.0, &dev);
+            let state = rng.normal_tensor([b, s], 1.0, &dev);
+            let feats = rng.normal_tensor([b, t, HISTORY_FEATURES], 1.0, &dev);
+            let keep: Vec<f32> = (0..b * t * h)
+                .map(|_| if rng.uniform() < 0.9 { 1.0 / 0.9 } else { 0.0 })
+                .collect();
+            let mask = Tensor::<3>::from_data(burn::tensor::TensorData::new(keep, [b, t, h]), &dev);
+            let cp = rng.normal_tensor([b], 1.0, &dev);
+            let ce = rng.normal_tensor([b], 1.0, &dev);
+            for m in [Some(mask.clone()), None] {
+                let run = |fused: bool| {
+                    let args = (pool.clone(), Some(state.clone()), feats.clone(), m.clone());
+                    let out = if fused {
+                        router.forward(args.0, args.1, args.2, args.3)
+                    } else {
+                        router.forward_composed(args.0, args.1, args.2, args.3)
+                    };
+                    let loss = out.p_logit.clone().mul(cp.clone()).sum()
+                        + out.e_logit.clone().mul(ce.clone()).sum();
+                    let grads = loss.backward();
+                    let mut g = Vec::new();
+                    struct V<'a>(&'a burn::tensor::Gradients, &'a mut Vec<Vec<f32>>);
+                    impl burn::module::ModuleVisitor for V<'_> {
+                        fn visit_float<const D: usize>(
+                            &mut self,
+                            p: &burn::module::Param<Tensor<D>>,
+                        ) {
+                            self.1
+                                .push(host_vec(p.val().grad(self.0).expect("gradient")));
+                        }
+                    }
+                    router.visit(&mut V(&grads, &mut g));
+                    (host_vec(out.p_logit), host_vec(out.e_logit), g)
+                };
+                let (f, c) = (run(true), run(false));
+                let close = |name: &str, a: &[f32], b: &[f32]| {
+                    assert_eq!(a.len(), b.len(), "{name}");
+                    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                        assert!(
+                            (x - y).abs() < 2e-5 * (1.0 + y.abs()),
+                            "{name}[{i}]: {x} vs {y} (state {state_input})"
+                        );
+                    }
+                };
+                close("p logit", &f.0, &c.0);
+                close("e logit", &f.1, &c.1);
+                let names = list_params(&router);
+                assert_eq!(f.2.len(), names.len());
+                for ((a, b), n) in f.2.iter().zip(&c.2).zip(&names) {
+                    close(&n.path, a, b);
+                }
+                // Bitwise repeatable.
+                assert_eq!(run(true).2, f.2);
             }
-        };
-        close("h", &f.0, &c_.0);
-        close("dx", &f.1, &c_.1);
-        close("dW_i", &f.2, &c_.2);
-        close("db_i", &f.3, &c_.3);
-        close("dW_h", &f.4, &c_.4);
-        close("db_h", &f.5, &c_.5);
-        // Bitwise repeatable.
-        assert_eq!(run(true).4, f.4);
+        }
     }
 }

@@ -1,9 +1,9 @@
 //! Host-side GRU recurrence with a hand-written backward pass (BPTT), on plain `f32` slices.
 //!
-//! Used by [`crate::gru_op`] on the CPU backend, where it replaces ~17 autodiff-tracked tensor
+//! Used by [`crate::router_op`] on the CPU backend, where it replaces ~17 autodiff-tracked tensor
 //! ops per time step with one fused loop plus one `gemm` call. Same maths as the composed
-//! [`crate::router::Gru`] (PyTorch gate convention, `h0 = 0`), input projection and its bias done
-//! outside (`gx = W_i x + b_i`):
+//! [`crate::router::Gru`] (PyTorch gate convention, `h0 = 0`); the input side
+//! (`gx = x W_i + b_i` with the history projection and dropout folded in) is in [`input`]:
 //!
 //! `gh = h W_h + b_h`, `r = σ(gx_r + gh_r)`, `z = σ(gx_z + gh_z)`, `n = tanh(gx_n + r ⊙ gh_n)`,
 //! `h' = n + z ⊙ (h − n)`.
@@ -12,6 +12,8 @@
 
 use crate::host_gemm::{View, matmul};
 use crate::simd::{Isa, isa, simd_dispatch};
+
+pub mod input;
 
 /// Samples per independent work item. Fixed (not derived from the thread count), so results are
 /// bitwise the same on any number of threads.
@@ -279,86 +281,6 @@ pub fn forward(
     (hs, tape.then_some(GruTape { chunks }))
 }
 
-/// The input projection of all steps at once, `gx = x W_i + b_i`, for `x: [rows, d_in]`,
-/// `w_i: [d_in, g]`, `b_i: [g]` → `[rows, g]`.
-pub fn input_projection(rows: usize, d_in: usize, x: &[f32], w_i: &[f32], b_i: &[f32]) -> Vec<f32> {
-    let g = b_i.len();
-    assert_eq!(x.len(), rows * d_in, "gru input projection: x shape");
-    assert_eq!(w_i.len(), d_in * g, "gru input projection: w_i shape");
-    let mut gx = Vec::with_capacity(rows * g);
-    for _ in 0..rows {
-        gx.extend_from_slice(b_i);
-    }
-    let xv = View {
-        data: x,
-        rs: d_in,
-        cs: 1,
-    };
-    let wv = View {
-        data: w_i,
-        rs: g,
-        cs: 1,
-    };
-    matmul(rows, g, d_in, &mut gx, true, xv, wv);
-    gx
-}
-
-/// Gradients of [`input_projection`] from `dgx: [rows, g]`: `(∂x, ∂W_i, ∂b_i)`.
-pub fn input_projection_backward(
-    rows: usize,
-    d_in: usize,
-    x: &[f32],
-    w_i: &[f32],
-    dgx: &[f32],
-) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-    let g = dgx.len().checked_div(rows).unwrap_or(0);
-    let mut dx = vec![0.0f32; rows * d_in];
-    // ∂x = dgx W_iᵀ: W_iᵀ element (i = gate column, j = input) is w_i[j * g + i].
-    matmul(
-        rows,
-        d_in,
-        g,
-        &mut dx,
-        false,
-        View {
-            data: dgx,
-            rs: g,
-            cs: 1,
-        },
-        View {
-            data: w_i,
-            rs: 1,
-            cs: g,
-        },
-    );
-    // ∂W_i = xᵀ dgx.
-    let mut dw = vec![0.0f32; d_in * g];
-    matmul(
-        d_in,
-        g,
-        rows,
-        &mut dw,
-        false,
-        View {
-            data: x,
-            rs: 1,
-            cs: d_in,
-        },
-        View {
-            data: dgx,
-            rs: g,
-            cs: 1,
-        },
-    );
-    let mut db = vec![0.0f32; g];
-    for row in dgx.chunks_exact(g.max(1)) {
-        for (a, v) in db.iter_mut().zip(row) {
-            *a += v;
-        }
-    }
-    (dx, dw, db)
-}
-
 /// Gradients of one fused GRU call.
 #[derive(Clone, Debug)]
 pub struct GruGrads {
@@ -494,5 +416,7 @@ pub fn backward(d: GruDims, tape: &GruTape, w_h: &[f32], dh_last: &[f32]) -> Gru
     }
 }
 
+#[cfg(test)]
+mod input_tests;
 #[cfg(test)]
 mod tests;

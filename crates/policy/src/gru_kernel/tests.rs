@@ -61,51 +61,6 @@ fn backward_matches_finite_differences() {
 }
 
 #[test]
-fn input_projection_backward_matches_finite_differences() {
-    let (rows, d_in, g) = (7, 5, 6);
-    let mut s = 11u64;
-    let x = rand_vec(rows * d_in, 1.0, &mut s);
-    let w = rand_vec(d_in * g, 1.0, &mut s);
-    let b = rand_vec(g, 1.0, &mut s);
-    let c = rand_vec(rows * g, 1.0, &mut s);
-    let f = |x: &[f32], w: &[f32], b: &[f32]| -> f64 {
-        input_projection(rows, d_in, x, w, b)
-            .iter()
-            .zip(&c)
-            .map(|(a, c)| (*a as f64) * (*c as f64))
-            .sum()
-    };
-    let (dx, dw, db) = input_projection_backward(rows, d_in, &x, &w, &c);
-    let eps = 1e-2f32;
-    let num = |base: &[f32], i: usize, which: usize| {
-        let mut p = base.to_vec();
-        p[i] += eps;
-        let up = match which {
-            0 => f(&p, &w, &b),
-            1 => f(&x, &p, &b),
-            _ => f(&x, &w, &p),
-        };
-        p[i] -= 2.0 * eps;
-        let dn = match which {
-            0 => f(&p, &w, &b),
-            1 => f(&x, &p, &b),
-            _ => f(&x, &w, &p),
-        };
-        (up - dn) / (2.0 * eps as f64)
-    };
-    for (which, (base, an)) in [(&x, &dx), (&w, &dw), (&b, &db)].into_iter().enumerate() {
-        assert_eq!(base.len(), an.len());
-        for (i, a) in an.iter().enumerate() {
-            let n = num(base, i, which);
-            assert!(
-                (n - *a as f64).abs() < 1e-3 * (1.0 + n.abs()),
-                "{which}[{i}]"
-            );
-        }
-    }
-}
-
-#[test]
 fn exp_approx_is_accurate() {
     let mut worst = 0.0f64;
     for i in -86_900..=87_900 {

@@ -1,0 +1,335 @@
+//! The router's history projection, dropout, GRU input projection and recurrence as one fused
+//! Burn operation on the CPU (`flex`) backend, with a hand-written backward pass
+//! ([`crate::gru_kernel`], [`crate::gru_kernel::input`]).
+//!
+//! Composed, the router records ~17 tensor ops per time step (~500 for its 30 steps, twice that
+//! in the backward pass) plus the projection, conditioning and dropout ops; this op records one.
+//! It is a Burn backend extension implemented for `Flex` and `Autodiff<Flex>`; on other devices
+//! (`cuda`, `wgpu`) [`fused_last_state`] returns `None` and the caller runs the composed ops.
+
+use crate::device::is_flex;
+use crate::gru_kernel::input::{self, InputDims, InputParams, InputTape};
+use crate::gru_kernel::{self, GruDims, GruTape};
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::{Autodiff, NodeId};
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Dispatch, Flex, backend_extension};
+use burn::tensor::{Tensor, TensorData};
+use std::sync::Arc;
+
+/// The fused router recurrence: history features `f: [b, t, F]`, history projection
+/// `p: [F, h]`, `b_p: [h]`, per-sample conditioning `c: [b, h]`, dropout keep-mask `m` (already
+/// scaled; `[b, t, h]`, or `[1, 1, 1]` for none), GRU weights `w_i: [h, 3h]`, `b_i: [3h]`,
+/// `w_h: [h, 3h]`, `b_h: [3h]` → the last hidden state `[b, h]` of the GRU over
+/// `x = m ⊙ (f P + b_p + c)`.
+#[backend_extension(Flex, Autodiff)]
+pub trait RouterBackend: Backend {
+    /// Runs the input side and the recurrence; returns the last hidden state.
+    #[allow(clippy::too_many_arguments)]
+    fn router_last_state(
+        f: FloatTensor<Self>,
+        p: FloatTensor<Self>,
+        b_p: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+        m: FloatTensor<Self>,
+        w_i: FloatTensor<Self>,
+        b_i: FloatTensor<Self>,
+        w_h: FloatTensor<Self>,
+        b_h: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+}
+
+fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
+    match t.as_slice::<f32>() {
+        Some(s) => s.to_vec(),
+        None => t
+            .to_contiguous()
+            .as_slice::<f32>()
+            .map(<[f32]>::to_vec)
+            .unwrap_or_else(|| {
+                t.clone()
+                    .into_data()
+                    .try_into_vec::<f32>()
+                    .expect("fused router: f32 tensor")
+            }),
+    }
+}
+
+fn from_host(v: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
+    FloatTensor::<Flex>::from_data(TensorData::new(v, shape))
+}
+
+type Inputs<'a> = [&'a FloatTensor<Flex>; 9];
+
+fn dims_of(inp: &Inputs) -> (InputDims, bool) {
+    let [f, p, _, c, m, w_i, _, w_h, _] = inp;
+    let s = f.layout().shape();
+    let (ps, cs, ms, wi, wh) = (
+        p.layout().shape(),
+        c.layout().shape(),
+        m.layout().shape(),
+        w_i.layout().shape(),
+        w_h.layout().shape(),
+    );
+    assert_eq!(s.num_dims(), 3, "fused router: features must be [b, t, F]");
+    let h = wh[0];
+    assert_eq!(wh[1], 3 * h, "fused router: w_h must be [h, 3h]");
+    assert_eq!(
+        (wi[0], wi[1]),
+        (h, 3 * h),
+        "fused router: w_i must be [h, 3h]"
+    );
+    assert_eq!((ps[0], ps[1]), (s[2], h), "fused router: p must be [F, h]");
+    assert_eq!((cs[0], cs[1]), (s[0], h), "fused router: c must be [b, h]");
+    let dense = ms.num_elements() != 1;
+    if dense {
+        assert_eq!(
+            (ms[0], ms[1], ms[2]),
+            (s[0], s[1], h),
+            "fused router: mask must be [b, t, h] or [1, 1, 1]"
+        );
+    }
+    (
+        InputDims {
+            batch: s[0],
+            steps: s[1],
+            features: s[2],
+            hidden: h,
+        },
+        dense,
+    )
+}
+
+/// What the backward pass needs.
+#[derive(Debug)]
+struct Tape {
+    d: InputDims,
+    f: Vec<f32>,
+    p: Vec<f32>,
+    b_p: Vec<f32>,
+    c: Vec<f32>,
+    w_i: Vec<f32>,
+    b_i: Vec<f32>,
+    w_h: Vec<f32>,
+    mask: Option<Vec<f32>>,
+    input: InputTape,
+    gru: GruTape,
+}
+
+impl Tape {
+    fn params(&self) -> InputParams<'_> {
+        InputParams {
+            p: &self.p,
+            b_p: &self.b_p,
+            c: &self.c,
+            w_i: &self.w_i,
+            b_i: &self.b_i,
+        }
+    }
+}
+
+fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
+    let (d, dense) = dims_of(&inp);
+    let [f, p, b_p, c, m, w_i, b_i, w_h, b_h] = inp;
+    let rows = d.batch * d.steps;
+    // A `[1, 1, 1]` mask is a uniform scale (1 for no dropout), applied as a dense mask.
+    let mask = if dense {
+        Some(host(m))
+    } else {
+        let scale = host(m)[0];
+        (scale != 1.0).then(|| vec![scale; rows * d.hidden])
+    };
+    let (f, p, b_p, c, w_i, b_i, w_h) = (
+        host(f),
+        host(p),
+        host(b_p),
+        host(c),
+        host(w_i),
+        host(b_i),
+        host(w_h),
+    );
+    let prm = InputParams {
+        p: &p,
+        b_p: &b_p,
+        c: &c,
+        w_i: &w_i,
+        b_i: &b_i,
+    };
+    let (gx, input_tape) = input::forward(d, &f, &prm, mask.as_deref());
+    let gd = GruDims {
+        batch: d.batch,
+        steps: d.steps,
+        hidden: d.hidden,
+    };
+    let (h, gru) = gru_kernel::forward(gd, &gx, &w_h, &host(b_h), tape);
+    (
+        from_host(h, vec![d.batch, d.hidden]),
+        gru.map(|gru| Tape {
+            d,
+            f,
+            p,
+            b_p,
+            c,
+            w_i,
+            b_i,
+            w_h,
+            mask,
+            input: input_tape,
+            gru,
+        }),
+    )
+}
+
+impl RouterBackend for Flex {
+    fn router_last_state(
+        f: FloatTensor<Self>,
+        p: FloatTensor<Self>,
+        b_p: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+        m: FloatTensor<Self>,
+        w_i: FloatTensor<Self>,
+        b_i: FloatTensor<Self>,
+        w_h: FloatTensor<Self>,
+        b_h: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        run_forward([&f, &p, &b_p, &c, &m, &w_i, &b_i, &w_h, &b_h], false).0
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Saved(Arc<Tape>);
+
+#[derive(Debug)]
+struct RouterBackward;
+
+impl Backward<Flex, 9> for RouterBackward {
+    type State = Saved;
+
+    fn backward(self, ops: Ops<Self::State, 9>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let ids: [Option<NodeId>; 9] = ops.parents.map(|n| n.map(|n| n.id));
+        let dh = grads.consume::<Flex>(&ops.node);
+        let t = &*ops.state.0;
+        let d = t.d;
+        let gd = GruDims {
+            batch: d.batch,
+            steps: d.steps,
+            hidden: d.hidden,
+        };
+        let rec = gru_kernel::backward(gd, &t.gru, &t.w_h, &host(&dh));
+        let g = input::backward(d, &t.f, &t.params(), t.mask.as_deref(), &t.input, &rec.gx);
+        let (h, g3) = (d.hidden, 3 * d.hidden);
+        let outs: [(Option<Vec<f32>>, Vec<usize>); 9] = [
+            (None, vec![]), // features
+            (Some(g.p), vec![d.features, h]),
+            (Some(g.b_p), vec![h]),
+            (Some(g.c), vec![d.batch, h]),
+            (None, vec![]), // mask
+            (Some(g.w_i), vec![h, g3]),
+            (Some(g.b_i), vec![g3]),
+            (Some(rec.w_h), vec![h, g3]),
+            (Some(rec.b_h), vec![g3]),
+        ];
+        for (id, (v, shape)) in ids.into_iter().zip(outs) {
+            if let (Some(id), Some(v)) = (id, v) {
+                grads.register::<Flex>(id, from_host(v, shape));
+            }
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> RouterBackend for Autodiff<Flex, C> {
+    fn router_last_state(
+        f: FloatTensor<Self>,
+        p: FloatTensor<Self>,
+        b_p: FloatTensor<Self>,
+        c: FloatTensor<Self>,
+        m: FloatTensor<Self>,
+        w_i: FloatTensor<Self>,
+        b_i: FloatTensor<Self>,
+        w_h: FloatTensor<Self>,
+        b_h: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        let inp = [
+            f.primitive(),
+            p.primitive(),
+            b_p.primitive(),
+            c.primitive(),
+            m.primitive(),
+            w_i.primitive(),
+            b_i.primitive(),
+            w_h.primitive(),
+            b_h.primitive(),
+        ];
+        match RouterBackward
+            .prepare::<C>([
+                f.node(),
+                p.node(),
+                b_p.node(),
+                c.node(),
+                m.node(),
+                w_i.node(),
+                b_i.node(),
+                w_h.node(),
+                b_h.node(),
+            ])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let (h, tape) = run_forward(inp, true);
+                prep.finish(Saved(Arc::new(tape.expect("tape requested"))), h)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(run_forward(inp, false).0),
+        }
+    }
+}
+
+/// Router tensors for [`fused_last_state`].
+pub struct RouterInputs {
+    /// History features `[b, t, F]`.
+    pub features: Tensor<3>,
+    /// History projection weight `[F, h]`.
+    pub p: Tensor<2>,
+    /// Its bias `[h]`.
+    pub b_p: Tensor<1>,
+    /// Per-sample conditioning `[b, h]`.
+    pub c: Tensor<2>,
+    /// Dropout keep-mask, already scaled, `[b, t, h]` (`None`: no dropout).
+    pub mask: Option<Tensor<3>>,
+    /// GRU input weight `[h, 3h]`.
+    pub w_i: Tensor<2>,
+    /// Its bias `[3h]`.
+    pub b_i: Tensor<1>,
+    /// GRU hidden weight `[h, 3h]`.
+    pub w_h: Tensor<2>,
+    /// Its bias `[3h]`.
+    pub b_h: Tensor<1>,
+}
+
+/// The fused router recurrence (see [`RouterBackend`]), or `None` on devices it is not
+/// implemented for.
+pub fn fused_last_state(r: RouterInputs) -> Option<Tensor<2>> {
+    let device = r.features.device();
+    if !is_flex(&device) {
+        return None;
+    }
+    let mask = r
+        .mask
+        .unwrap_or_else(|| Tensor::<3>::ones([1, 1, 1], &device));
+    Some(Tensor::from_dispatch(
+        <Dispatch as RouterBackend>::router_last_state(
+            r.features.into_dispatch(),
+            r.p.into_dispatch(),
+            r.b_p.into_dispatch(),
+            r.c.into_dispatch(),
+            mask.into_dispatch(),
+            r.w_i.into_dispatch(),
+            r.b_i.into_dispatch(),
+            r.w_h.into_dispatch(),
+            r.b_h.into_dispatch(),
+        ),
+    ))
+}
