@@ -51,3 +51,41 @@ pub(crate) fn isa() -> Isa {
     }
     Isa::Base
 }
+
+/// `out = x W` for one row `x: [k]` and `W: [k, n]` (`n = out.len()`), four rows of `W` at a
+/// time so that `out` is loaded and stored once per four rows.
+#[inline(always)]
+fn row_times_matrix_body(x: &[f32], w: &[f32], out: &mut [f32]) {
+    let g = out.len();
+    out.fill(0.0);
+    let mut rows = x.chunks_exact(4).zip(w.chunks_exact(4 * g));
+    for (xs, ws) in &mut rows {
+        let (w0, rest) = ws.split_at(g);
+        let (w1, rest) = rest.split_at(g);
+        let (w2, w3) = rest.split_at(g);
+        let (a, b, c, d) = (xs[0], xs[1], xs[2], xs[3]);
+        for ((o, (p, q)), (r, s)) in out.iter_mut().zip(w0.iter().zip(w1)).zip(w2.iter().zip(w3)) {
+            *o += (a * p + b * q) + (c * r + d * s);
+        }
+    }
+    let done = x.len() / 4 * 4;
+    for (i, &xi) in x.iter().enumerate().skip(done) {
+        for (o, &wv) in out.iter_mut().zip(&w[i * g..(i + 1) * g]) {
+            *o += xi * wv;
+        }
+    }
+}
+
+simd_dispatch!(row_times_matrix_body, row_times_matrix_avx512, row_times_matrix_avx2, (x: &[f32], w: &[f32], out: &mut [f32]));
+
+/// `out = x W` (see `row_times_matrix_body`).
+pub(crate) fn row_times_matrix(isa: Isa, x: &[f32], w: &[f32], out: &mut [f32]) {
+    match isa {
+        // SAFETY: the CPU has the feature (checked by `isa()`).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { row_times_matrix_avx512(x, w, out) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { row_times_matrix_avx2(x, w, out) },
+        Isa::Base => row_times_matrix_body(x, w, out),
+    }
+}

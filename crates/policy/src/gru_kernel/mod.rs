@@ -117,31 +117,6 @@ fn gates_backward_body(
     }
 }
 
-/// `out = x W` for one row `x: [h]` and `W: [h, g]` (`g = out.len()`), four rows of `W` at a
-/// time so that `out` is loaded and stored once per four rows.
-#[inline(always)]
-fn row_times_matrix_body(x: &[f32], w: &[f32], out: &mut [f32]) {
-    let g = out.len();
-    out.fill(0.0);
-    let mut rows = x.chunks_exact(4).zip(w.chunks_exact(4 * g));
-    for (xs, ws) in &mut rows {
-        let (w0, rest) = ws.split_at(g);
-        let (w1, rest) = rest.split_at(g);
-        let (w2, w3) = rest.split_at(g);
-        let (a, b, c, d) = (xs[0], xs[1], xs[2], xs[3]);
-        for ((o, (p, q)), (r, s)) in out.iter_mut().zip(w0.iter().zip(w1)).zip(w2.iter().zip(w3)) {
-            *o += (a * p + b * q) + (c * r + d * s);
-        }
-    }
-    let done = x.len() / 4 * 4;
-    for (i, &xi) in x.iter().enumerate().skip(done) {
-        for (o, &wv) in out.iter_mut().zip(&w[i * g..(i + 1) * g]) {
-            *o += xi * wv;
-        }
-    }
-}
-
-simd_dispatch!(row_times_matrix_body, row_times_matrix_avx512, row_times_matrix_avx2, (x: &[f32], w: &[f32], out: &mut [f32]));
 simd_dispatch!(gates_body, gates_avx512, gates_avx2, (h: usize, gx: &[f32], gh: &[f32], b_h: &[f32], hs: &mut [f32], r_out: &mut [f32], z_out: &mut [f32], n_out: &mut [f32], ghn_out: &mut [f32]));
 simd_dispatch!(gates_backward_body, gates_backward_avx512, gates_backward_avx2, (h: usize, dh: &[f32], hp: &[f32], r: &[f32], z: &[f32], n: &[f32], ghn: &[f32], dgx: &mut [f32], dgh: &mut [f32], dh_prev: &mut [f32]));
 
@@ -215,14 +190,7 @@ fn forward_chunk(
         if bc == 1 {
             // One sample (closed-loop inference): a vector-matrix product, which `gemm` does
             // not block well.
-            match isa {
-                // SAFETY: the CPU has the feature (checked by `isa()`).
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx512 => unsafe { row_times_matrix_avx512(&hs, w_h, &mut gh) },
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { row_times_matrix_avx2(&hs, w_h, &mut gh) },
-                Isa::Base => row_times_matrix_body(&hs, w_h, &mut gh),
-            }
+            crate::simd::row_times_matrix(isa, &hs, w_h, &mut gh);
         } else {
             matmul(bc, g, h, &mut gh, false, hv, w);
         }
