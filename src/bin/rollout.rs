@@ -52,6 +52,8 @@ enum Actor {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    // One rayon worker per CPU, pinned (see `phaselora_policy::threads`; PHASELORA_PIN_THREADS=0 turns it off).
+    phaselora_policy::threads::pin_global_pool();
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }

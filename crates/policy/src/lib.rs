@@ -32,6 +32,7 @@ pub mod rng;
 pub mod router;
 pub mod router_op;
 pub(crate) mod simd;
+pub mod threads;
 pub mod tokenizer;
 pub mod train;
 pub mod update_direction;

@@ -64,6 +64,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    let pinned = phaselora_policy::threads::pin_global_pool();
     let runs = args.runs.max(5);
     let tmp = std::env::temp_dir().join(format!("bench_policy_{}", std::process::id()));
     let cfg_s = dataset::SynthConfig {
@@ -183,7 +184,7 @@ fn main() -> Result<()> {
         results.insert(name.clone(), entry);
     }
     let _ = std::fs::remove_dir_all(&tmp);
-    let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "results": results});
+    let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "pinned_threads": pinned, "results": results});
     println!("{out}");
     Ok(())
 }

@@ -235,6 +235,8 @@ fn open_set(data: &Path, norm: Option<dataset::NormStats>, tok: Tokenizer) -> Re
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
+    // One rayon worker per CPU, pinned (see `phaselora_policy::threads`; PHASELORA_PIN_THREADS=0 turns it off).
+    phaselora_policy::threads::pin_global_pool();
     match cli.cmd {
         Cmd::Synth {
             out,
