@@ -17,6 +17,7 @@ fn med(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    phaselora_policy::threads::pin_global_pool();
     let dev = Device::flex().autodiff();
     let mut rng = SeededRng::new(0);
     let (b, t, din, dout, r) = (32, 10, 64, 128, 16);

@@ -19,6 +19,7 @@ fn med(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> anyhow::Result<()> {
+    phaselora_policy::threads::pin_global_pool();
     let tmp = std::env::temp_dir().join(format!("profile_step_{}", std::process::id()));
     let cfg_s = dataset::SynthConfig {
         episodes: 4,

@@ -141,9 +141,7 @@ impl Policy {
             .adapter
             .as_ref()
             .map(|a| (a.kind, a.reference_route_modes));
-        // Fast path (PhaseLoRA family): the host router and the host merge run on another
-        // thread while the backend runs the prefix transformer. Both are pure functions of their
-        // inputs, so the result does not depend on the scheduling.
+        // Fast path (PhaseLoRA family): the router and the merge on host slices.
         let fast = match (&self.host_router, &self.merger, adapter) {
             (Some(hr), Some(mg), Some((kind, reference)))
                 if kind != crate::adapters::AdapterKind::RandomDescriptors =>
@@ -157,20 +155,22 @@ impl Policy {
             }
             _ => None,
         };
-        // The job goes to a rayon worker; this thread runs the prefix transformer meanwhile
-        // (its batch-1 ops are too small to be split over threads).
-        let mut routed = None;
-        let cache = rayon::in_place_scope(|scope| {
-            if let Some((hr, mg, kind, reference, pool, features)) = fast {
-                let (state, routed) = (&state, &mut routed);
-                scope.spawn(move |_| {
+        // The host work runs on a scoped thread while this one runs the prefix transformer
+        // (batch-1 ops, too small to be split over threads). Both halves are pure functions of
+        // their inputs, so the result does not depend on the scheduling.
+        let (cache, routed) = std::thread::scope(|scope| {
+            let job = fast.map(|(hr, mg, kind, reference, pool, features)| {
+                let state = &state;
+                scope.spawn(move || {
                     let (p, e) = hr.descriptors(&pool, state, &features);
                     let w = mg.merged_weights(kind.route_coefficients(p, e, reference));
-                    *routed = Some((p, e, w));
-                });
-            }
+                    (p, e, w)
+                })
+            });
             let mut ctx = AdapterCtx::plain(true);
-            self.model.encode_embedded(emb.clone(), &input, &mut ctx)
+            let cache = self.model.encode_embedded(emb.clone(), &input, &mut ctx);
+            let routed = job.map(|j| j.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            (cache, routed)
         });
         // One (P̂, Ê) per chunk (Sec. 3.2): merge the descriptor-dependent adapters once, then
         // run the Euler steps on the merged weights.
