@@ -63,8 +63,8 @@ fn main() {
                     + phaselora_policy::phaselora_op::fused_delta(
                         x.clone(),
                         a.clone(),
-                        Tensor::cat(bs.clone(), 0),
                         cc,
+                        [0, 1, 2, 3].map(|i| Some(bs[i].clone())),
                     )
                     .unwrap()
             }),

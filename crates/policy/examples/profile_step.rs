@@ -75,6 +75,22 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if names.first().map(String::as_str) == Some("mask") {
+        let mut rng = phaselora_policy::rng::SeededRng::new(3);
+        let mut v = vec![];
+        for _ in 0..50 {
+            let t = Instant::now();
+            let m = rng.keep_mask(32 * 30 * 128, 0.9);
+            let tm = burn::tensor::Tensor::<3>::from_data(
+                burn::tensor::TensorData::new(m, [32, 30, 128]),
+                &ad,
+            );
+            std::hint::black_box(tm);
+            v.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        println!("dropout mask 32x30x128: {:.3} ms", med(v));
+        return Ok(());
+    }
     if names.first().map(String::as_str) == Some("kernels") {
         for _ in 0..10 {
             kernel_timing();

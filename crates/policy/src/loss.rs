@@ -102,16 +102,7 @@ pub fn descriptors(
     let pool = VlaModel::prefix_summary(embeddings, &input.prefix_valid);
     let dropout = (train && cfg.router_dropout > 0.0).then(|| {
         let (t, h) = (cfg.history_len(), cfg.router_hidden);
-        let keep = 1.0 - cfg.router_dropout;
-        let m: Vec<f32> = (0..b * t * h)
-            .map(|_| {
-                if rng.uniform() < keep {
-                    1.0 / keep
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let m = rng.keep_mask(b * t * h, 1.0 - cfg.router_dropout);
         Tensor::<3>::from_data(TensorData::new(m, [b, t, h]), &device)
     });
     let state = cfg.router_state_input.then(|| input.state.clone());

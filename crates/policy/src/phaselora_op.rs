@@ -19,18 +19,25 @@ use burn::backend::{Backend, Dispatch, Flex, backend_extension};
 use burn::tensor::{Tensor, TensorData};
 use std::sync::Arc;
 
-/// The fused PhaseLoRA delta: `x: [b, t, d_in]`, `a: [d_in, r]`, stacked factors
-/// `b: [k r, d_out]`, per-sample coefficients `c: [b, k]` → `[b, t, d_out]`.
+/// The fused PhaseLoRA delta: `x: [b, t, d_in]`, `a: [d_in, r]`, per-sample coefficients
+/// `c: [b, k]` and the factors `B0, B1, B2, B3: [r, d_out]` (absent ones `[0, d_out]`; the `k`
+/// present ones are stacked in order) → `(c ⊙ x A) [B0; ..]`, `[b, t, d_out]`.
 #[backend_extension(Flex, Autodiff)]
 pub trait PhaseLoraBackend: Backend {
     /// `(c ⊙ x A) B` per sample.
     fn phaselora_delta(
         x: FloatTensor<Self>,
         a: FloatTensor<Self>,
-        b: FloatTensor<Self>,
         c: FloatTensor<Self>,
+        b0: FloatTensor<Self>,
+        b1: FloatTensor<Self>,
+        b2: FloatTensor<Self>,
+        b3: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
 }
+
+/// Inputs of the op, in its argument order.
+type Inputs<'a> = [&'a FloatTensor<Flex>; 7];
 
 fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
     match t.as_slice::<f32>() {
@@ -52,41 +59,46 @@ fn from_host(v: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
     FloatTensor::<Flex>::from_data(TensorData::new(v, shape))
 }
 
-fn dims_of(
-    x: &FloatTensor<Flex>,
-    a: &FloatTensor<Flex>,
-    b: &FloatTensor<Flex>,
-    c: &FloatTensor<Flex>,
-) -> DeltaDims {
-    let (xs, as_, bs, cs) = (
-        x.layout().shape(),
-        a.layout().shape(),
-        b.layout().shape(),
-        c.layout().shape(),
-    );
+fn dims_of(inp: &Inputs) -> (DeltaDims, [bool; 4]) {
+    let [x, a, c, ..] = inp;
+    let (xs, as_, cs) = (x.layout().shape(), a.layout().shape(), c.layout().shape());
     assert_eq!(xs.num_dims(), 3, "fused PhaseLoRA: x must be [b, t, d_in]");
     let (rank, terms) = (as_[1], cs[1]);
     assert_eq!(as_[0], xs[2], "fused PhaseLoRA: A must be [d_in, r]");
     assert_eq!(cs[0], xs[0], "fused PhaseLoRA: c must be [b, k]");
-    assert_eq!(
-        bs[0],
-        terms * rank,
-        "fused PhaseLoRA: B must be [k r, d_out]"
-    );
-    DeltaDims {
-        batch: xs[0],
-        tokens: xs[1],
-        d_in: xs[2],
-        rank,
-        terms,
-        d_out: bs[1],
+    let d_out = inp[3].layout().shape()[1];
+    let present = [3, 4, 5, 6].map(|i| inp[i].layout().shape()[0] != 0);
+    for f in &inp[3..] {
+        let s = f.layout().shape();
+        assert!(
+            (s[0] == rank || s[0] == 0) && s[1] == d_out,
+            "fused PhaseLoRA: factors must be [r, d_out] or [0, d_out]"
+        );
     }
+    assert_eq!(
+        present.iter().filter(|&&p| p).count(),
+        terms,
+        "fused PhaseLoRA: one coefficient per present factor"
+    );
+    (
+        DeltaDims {
+            batch: xs[0],
+            tokens: xs[1],
+            d_in: xs[2],
+            rank,
+            terms,
+            d_out,
+        },
+        present,
+    )
 }
 
 /// Inputs and activations kept for the backward pass.
 #[derive(Debug)]
 struct Tape {
     d: DeltaDims,
+    /// Which of `B0..B3` were given.
+    present: [bool; 4],
     x: Vec<f32>,
     a: Vec<f32>,
     b: Vec<f32>,
@@ -94,10 +106,15 @@ struct Tape {
     act: DeltaTape,
 }
 
-fn run_forward(inp: [&FloatTensor<Flex>; 4], tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
-    let [x, a, b, c] = inp;
-    let d = dims_of(x, a, b, c);
-    let (xv, av, bv, cv) = (host(x), host(a), host(b), host(c));
+fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
+    let (d, present) = dims_of(&inp);
+    let (xv, av, cv) = (host(inp[0]), host(inp[1]), host(inp[2]));
+    let mut bv = Vec::with_capacity(d.terms * d.rank * d.d_out);
+    for (i, p) in present.iter().enumerate() {
+        if *p {
+            bv.extend_from_slice(&host(inp[3 + i]));
+        }
+    }
     let inputs = DeltaInputs {
         x: &xv,
         a: &av,
@@ -109,6 +126,7 @@ fn run_forward(inp: [&FloatTensor<Flex>; 4], tape: bool) -> (FloatTensor<Flex>, 
         from_host(out, vec![d.batch, d.tokens, d.d_out]),
         act.map(|act| Tape {
             d,
+            present,
             x: xv,
             a: av,
             b: bv,
@@ -122,10 +140,13 @@ impl PhaseLoraBackend for Flex {
     fn phaselora_delta(
         x: FloatTensor<Self>,
         a: FloatTensor<Self>,
-        b: FloatTensor<Self>,
         c: FloatTensor<Self>,
+        b0: FloatTensor<Self>,
+        b1: FloatTensor<Self>,
+        b2: FloatTensor<Self>,
+        b3: FloatTensor<Self>,
     ) -> FloatTensor<Self> {
-        run_forward([&x, &a, &b, &c], false).0
+        run_forward([&x, &a, &c, &b0, &b1, &b2, &b3], false).0
     }
 }
 
@@ -135,14 +156,15 @@ struct Saved(Arc<Tape>);
 #[derive(Debug)]
 struct DeltaBackward;
 
-impl Backward<Flex, 4> for DeltaBackward {
+impl Backward<Flex, 7> for DeltaBackward {
     type State = Saved;
 
-    fn backward(self, ops: Ops<Self::State, 4>, grads: &mut Gradients, _: &mut Checkpointer) {
-        let ids: [Option<NodeId>; 4] = ops.parents.map(|n| n.map(|n| n.id));
+    fn backward(self, ops: Ops<Self::State, 7>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let ids: [Option<NodeId>; 7] = ops.parents.map(|n| n.map(|n| n.id));
         let dout = grads.consume::<Flex>(&ops.node);
         let t = &*ops.state.0;
         let d = t.d;
+        let need_b = ids[3..].iter().any(Option::is_some);
         let g = phaselora_kernel::backward(
             d,
             &t.act,
@@ -153,17 +175,24 @@ impl Backward<Flex, 4> for DeltaBackward {
                 c: &t.c,
             },
             &host(&dout),
-            ids.map(|i| i.is_some()),
+            [ids[0].is_some(), ids[1].is_some(), need_b, ids[2].is_some()],
         );
-        let shapes = [
-            vec![d.batch, d.tokens, d.d_in],
-            vec![d.d_in, d.rank],
-            vec![d.terms * d.rank, d.d_out],
-            vec![d.batch, d.terms],
-        ];
-        for ((id, v), shape) in ids.into_iter().zip([g.x, g.a, g.b, g.c]).zip(shapes) {
+        let put = |grads: &mut Gradients, id: Option<NodeId>, v: Option<Vec<f32>>, shape| {
             if let (Some(id), Some(v)) = (id, v) {
                 grads.register::<Flex>(id, from_host(v, shape));
+            }
+        };
+        put(grads, ids[0], g.x, vec![d.batch, d.tokens, d.d_in]);
+        put(grads, ids[1], g.a, vec![d.d_in, d.rank]);
+        put(grads, ids[2], g.c, vec![d.batch, d.terms]);
+        if let Some(db) = g.b {
+            let m = d.rank * d.d_out;
+            let mut pieces = db.chunks_exact(m);
+            for (i, p) in t.present.iter().enumerate() {
+                if *p {
+                    let piece = pieces.next().map(<[f32]>::to_vec);
+                    put(grads, ids[3 + i], piece, vec![d.rank, d.d_out]);
+                }
             }
         }
     }
@@ -173,12 +202,31 @@ impl<C: CheckpointStrategy> PhaseLoraBackend for Autodiff<Flex, C> {
     fn phaselora_delta(
         x: FloatTensor<Self>,
         a: FloatTensor<Self>,
-        b: FloatTensor<Self>,
         c: FloatTensor<Self>,
+        b0: FloatTensor<Self>,
+        b1: FloatTensor<Self>,
+        b2: FloatTensor<Self>,
+        b3: FloatTensor<Self>,
     ) -> FloatTensor<Self> {
-        let inp = [x.primitive(), a.primitive(), b.primitive(), c.primitive()];
+        let inp = [
+            x.primitive(),
+            a.primitive(),
+            c.primitive(),
+            b0.primitive(),
+            b1.primitive(),
+            b2.primitive(),
+            b3.primitive(),
+        ];
         match DeltaBackward
-            .prepare::<C>([x.node(), a.node(), b.node(), c.node()])
+            .prepare::<C>([
+                x.node(),
+                a.node(),
+                c.node(),
+                b0.node(),
+                b1.node(),
+                b2.node(),
+                b3.node(),
+            ])
             .compute_bound()
             .stateful()
         {
@@ -191,17 +239,31 @@ impl<C: CheckpointStrategy> PhaseLoraBackend for Autodiff<Flex, C> {
     }
 }
 
-/// The fused delta (see [`PhaseLoraBackend`]), or `None` on devices it is not implemented for.
-pub fn fused_delta(x: Tensor<3>, a: Tensor<2>, b: Tensor<2>, c: Tensor<2>) -> Option<Tensor<3>> {
-    if !is_flex(&x.device()) {
+/// The fused delta (see [`PhaseLoraBackend`]) for `x`, `a`, coefficients `c: [b, k]` and the
+/// factors `[B0, B_P, B_E, B_PE]` (`None` where absent; `k` present), or `None` on devices it is
+/// not implemented for.
+pub fn fused_delta(
+    x: Tensor<3>,
+    a: Tensor<2>,
+    c: Tensor<2>,
+    factors: [Option<Tensor<2>>; 4],
+) -> Option<Tensor<3>> {
+    let device = x.device();
+    if !is_flex(&device) {
         return None;
     }
+    let d_out = factors.iter().flatten().next()?.dims()[1];
+    let [b0, b1, b2, b3] =
+        factors.map(|f| f.unwrap_or_else(|| Tensor::<2>::empty([0, d_out], &device)));
     Some(Tensor::from_dispatch(
         <Dispatch as PhaseLoraBackend>::phaselora_delta(
             x.into_dispatch(),
             a.into_dispatch(),
-            b.into_dispatch(),
             c.into_dispatch(),
+            b0.into_dispatch(),
+            b1.into_dispatch(),
+            b2.into_dispatch(),
+            b3.into_dispatch(),
         ),
     ))
 }
@@ -225,7 +287,9 @@ mod tests {
         let w = rng.normal_tensor([b, t, d_out], 1.0, &dev);
         let run = |fused: bool| {
             let out = if fused {
-                super::fused_delta(x.clone(), a.clone(), bs.clone(), c.clone()).unwrap()
+                let f = |i: usize| Some(bs.clone().slice([i * r..(i + 1) * r, 0..d_out]));
+                super::fused_delta(x.clone(), a.clone(), c.clone(), [f(0), f(1), f(2), f(3)])
+                    .unwrap()
             } else {
                 let h = linear(x.clone(), a.clone(), None).reshape([b, t, 1, r]);
                 let hk = h
@@ -269,14 +333,16 @@ mod tests {
         let a = rng.normal_tensor([4, 2], 1.0, &dev);
         let bs = rng.normal_tensor([4, 5], 1.0, &dev);
         let c = rng.normal_tensor([2, 2], 1.0, &dev);
-        let out: Tensor<3> = super::fused_delta(x, a, bs, c).unwrap();
+        let b = |i: usize| Some(bs.clone().slice([2 * i..2 * i + 2, 0..5]));
+        let out: Tensor<3> = super::fused_delta(x, a, c, [b(0), None, b(1), None]).unwrap();
         assert_eq!(out.dims(), [2, 3, 5]);
         let ad = Device::flex().autodiff();
         let x = rng.normal_tensor([2, 3, 4], 1.0, &ad);
         let a = rng.normal_tensor([4, 2], 1.0, &ad).require_grad();
         let bs = rng.normal_tensor([4, 5], 1.0, &ad);
         let c = rng.normal_tensor([2, 2], 1.0, &ad);
-        let g = super::fused_delta(x.clone(), a.clone(), bs.clone(), c)
+        let b = |i: usize| Some(bs.clone().slice([2 * i..2 * i + 2, 0..5]));
+        let g = super::fused_delta(x.clone(), a.clone(), c, [b(0), None, None, b(1)])
             .unwrap()
             .sum()
             .backward();

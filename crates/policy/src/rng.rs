@@ -118,6 +118,23 @@ impl SeededRng {
         Tensor::from_data(TensorData::new(v, shape), device)
     }
 
+    /// A dropout keep-mask of `n` entries, `1/keep` with probability `keep` and 0 otherwise: the
+    /// same values (and generator position) as `n` calls of `uniform() < keep`, drawn in bulk.
+    pub fn keep_mask(&mut self, n: usize, keep: f32) -> Vec<f32> {
+        let mut words = vec![0u32; n];
+        // Fills with consecutive 32-bit outputs of the generator (little-endian words).
+        self.inner.fill(&mut words[..]);
+        let scale = 1.0 / keep;
+        words
+            .iter()
+            .map(|&w| {
+                // `uniform()`: the top 24 bits of one 32-bit word, times 2^-24.
+                let u = (w >> 8) as f32 * (1.0 / (1u32 << 24) as f32);
+                if u < keep { scale } else { 0.0 }
+            })
+            .collect()
+    }
+
     /// A tensor of U(-bound, bound) entries.
     pub fn uniform_tensor<const D: usize>(
         &mut self,
@@ -134,6 +151,25 @@ impl SeededRng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bulk_keep_mask_equals_per_draw_uniforms() {
+        let (mut a, mut b) = (SeededRng::new(11), SeededRng::new(11));
+        a.uniform();
+        b.uniform();
+        let bulk = a.keep_mask(5000, 0.9);
+        let one: Vec<f32> = (0..5000)
+            .map(|_| if b.uniform() < 0.9 { 1.0 / 0.9 } else { 0.0 })
+            .collect();
+        assert_eq!(bulk, one);
+        assert_eq!(
+            a.uniform(),
+            b.uniform(),
+            "same generator position afterwards"
+        );
+        let kept = bulk.iter().filter(|&&v| v > 0.0).count();
+        assert!((4400..4600).contains(&kept), "{kept} kept of 5000");
+    }
 
     #[test]
     fn state_roundtrip_continues_identically() {

@@ -80,9 +80,14 @@ impl PhaseLoraAdapter {
                 k,
                 "route terms do not match the adapter's factors"
             );
-            let bcat = Tensor::cat(factors, 0);
             let c = stacked.clone().reshape([b, k]);
-            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), bcat.clone(), c) {
+            let given = [
+                Some(self.lora_b0.val()),
+                self.lora_bp.as_ref().map(|p| p.val()),
+                self.lora_be.as_ref().map(|p| p.val()),
+                self.lora_bpe.as_ref().map(|p| p.val()),
+            ];
+            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c, given) {
                 Some(out) => out,
                 None => {
                     let h = linear(x, self.lora_a.val(), None);
@@ -91,7 +96,7 @@ impl PhaseLoraAdapter {
                         .reshape([b, t, 1, r])
                         .mul(stacked.clone())
                         .reshape([b, t, k * r]);
-                    linear(hk, bcat, None)
+                    linear(hk, Tensor::cat(factors, 0), None)
                 }
             }
         };
