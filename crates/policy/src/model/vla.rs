@@ -258,16 +258,13 @@ impl VlaModel {
         }
     }
 
-    /// Masked mean of the prefix embeddings `[b, d_p]` (router summary).
+    /// Masked mean of the prefix embeddings `[b, d_p]` (router summary), as one batched product
+    /// of the normalised mask `[b, 1, n]` with the embeddings.
     pub fn prefix_summary(embeddings: &Tensor<3>, prefix_valid: &Tensor<2>) -> Tensor<2> {
         let [b, n, dp] = embeddings.dims();
-        let m = prefix_valid.clone().reshape([b, n, 1]);
-        let s = embeddings
-            .clone()
-            .mul(m.clone())
-            .sum_dim(1)
-            .reshape([b, dp]);
-        s.div(m.sum_dim(1).reshape([b, 1]).clamp_min(1.0))
+        let count = prefix_valid.clone().sum_dim(1).clamp_min(1.0);
+        let w = prefix_valid.clone().div(count).reshape([b, 1, n]);
+        w.matmul(embeddings.clone()).reshape([b, dp])
     }
 
     /// Velocity `v_θ(x_τ, τ)`: `x_tau: [b, H, 7]`, `tau: [b]` → `[b, H, 7]`.
