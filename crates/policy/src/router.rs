@@ -370,10 +370,11 @@ mod tests {
     fn fused_router_matches_composed_values_and_gradients() {
         use crate::model_io::{host_vec, list_params};
         let dev = Device::flex().autodiff();
-        for state_input in [false, true] {
+        // h = 32 also runs the in-place kernel of the GRU backward (widths multiple of 32).
+        for (state_input, h) in [(false, 7), (true, 7), (false, 32)] {
             let mut rng = SeededRng::new(3);
             // 19 samples: one full fused chunk and a partial one.
-            let (b, t, dp, s, h) = (19, 6, 9, 4, 7);
+            let (b, t, dp, s) = (19, 6, 9, 4);
             let router = Router::new(dp, state_input.then_some(s), h, &mut rng, &dev);
             let pool = rng.normal_tensor([b, dp], 1.0, &dev);
             let state = rng.normal_tensor([b, s], 1.0, &dev);

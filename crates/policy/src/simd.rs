@@ -42,10 +42,11 @@ pub(crate) enum Isa {
 pub(crate) fn isa() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        if std::arch::is_x86_feature_detected!("avx512f") && fma {
             return Isa::Avx512;
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && fma {
             return Isa::Avx2;
         }
     }
@@ -87,5 +88,121 @@ pub(crate) fn row_times_matrix(isa: Isa, x: &[f32], w: &[f32], out: &mut [f32]) 
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { row_times_matrix_avx2(x, w, out) },
         Isa::Base => row_times_matrix_body(x, w, out),
+    }
+}
+
+/// Rows and columns of one register block of [`small_gemm`].
+const MR: usize = 8;
+const NR: usize = 32;
+
+/// `c = a b` for row-major `a: [m, k]`, `b: [k, n]`, `c: [m, n]` with `n` a multiple of 32, in
+/// register blocks of 8 × 32 (16 vector accumulators) with fused multiply-adds, reading `b` in
+/// place. For the GRU backward's per-step `[16, 384] × [384, 128]` product this beat `gemm` on
+/// the transposed `W_h` view (which packs it on every step); for the forward's
+/// `[16, 128] × [128, 384]` it did not, so the forward keeps `gemm`.
+#[inline(always)]
+fn small_gemm_body(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let mut i = 0;
+    while i + MR <= m {
+        for j in (0..n).step_by(NR) {
+            let mut acc = [[0.0f32; NR]; MR];
+            for kk in 0..k {
+                let brow: &[f32; NR] = b[kk * n + j..kk * n + j + NR]
+                    .try_into()
+                    .expect("panel width");
+                for (r, acc_r) in acc.iter_mut().enumerate() {
+                    let av = a[(i + r) * k + kk];
+                    for (o, &bv) in acc_r.iter_mut().zip(brow) {
+                        *o = av.mul_add(bv, *o);
+                    }
+                }
+            }
+            for (r, acc_r) in acc.iter().enumerate() {
+                c[(i + r) * n + j..(i + r) * n + j + NR].copy_from_slice(acc_r);
+            }
+        }
+        i += MR;
+    }
+    for row in i..m {
+        let out = &mut c[row * n..(row + 1) * n];
+        out.fill(0.0);
+        for kk in 0..k {
+            let av = a[row * k + kk];
+            for (o, &bv) in out.iter_mut().zip(&b[kk * n..(kk + 1) * n]) {
+                *o = av.mul_add(bv, *o);
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn small_gemm_avx512(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    small_gemm_body(m, n, k, a, b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn small_gemm_avx2(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    small_gemm_body(m, n, k, a, b, c)
+}
+
+/// [`small_gemm_body`] for CPUs with FMA (AVX-512 or AVX2); `false` (nothing written) when the
+/// shape or the CPU does not fit, so that the caller uses `gemm`.
+pub(crate) fn small_gemm(
+    isa: Isa,
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+) -> bool {
+    if !n.is_multiple_of(NR) || a.len() < m * k || b.len() < k * n || c.len() < m * n {
+        return false;
+    }
+    match isa {
+        // SAFETY: the CPU has the features (checked by `isa()`; AVX-512F and AVX2 CPUs have FMA,
+        // which `isa()` also checks).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { small_gemm_avx512(m, n, k, a, b, c) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { small_gemm_avx2(m, n, k, a, b, c) },
+        Isa::Base => return false,
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_gemm_matches_a_naive_product() {
+        let (m, n, k) = (19, 64, 37);
+        let a: Vec<f32> = (0..m * k)
+            .map(|i| ((i * 37) % 101) as f32 / 50.0 - 1.0)
+            .collect();
+        let b: Vec<f32> = (0..k * n)
+            .map(|i| ((i * 53) % 97) as f32 / 48.0 - 1.0)
+            .collect();
+        let mut c = vec![f32::NAN; m * n];
+        if !small_gemm(isa(), m, n, k, &a, &b, &mut c) {
+            return; // no FMA on this CPU: callers use `gemm`
+        }
+        for i in 0..m {
+            for j in 0..n {
+                let r: f32 = (0..k).map(|q| a[i * k + q] * b[q * n + j]).sum();
+                let got = c[i * n + j];
+                assert!(
+                    (got - r).abs() < 1e-4 * (1.0 + r.abs()),
+                    "({i},{j}) {got} vs {r}"
+                );
+            }
+        }
+        assert!(
+            !small_gemm(isa(), m, 63, k, &a, &b, &mut c),
+            "width not a multiple of 32"
+        );
     }
 }

@@ -276,12 +276,20 @@ fn backward_chunk(
     let mut dgh = vec![0.0f32; t * bc * g];
     let mut dh = dh_last.to_vec();
     let mut dh_prev = vec![0.0f32; bc * h];
-    // W_hᵀ as a view: element (i = gate column, j = hidden row) is w_h[j * g + i].
+    // W_hᵀ as a view: element (i = gate column, j = hidden row) is w_h[j * g + i], and as a
+    // row-major copy `[3h, h]` for the in-place kernel.
     let wt = View {
         data: w_h,
         rs: 1,
         cs: g,
     };
+    let mut w_ht = vec![0.0f32; g * h];
+    for (j, row) in w_h.chunks_exact(g).enumerate() {
+        for (i, &v) in row.iter().enumerate() {
+            w_ht[i * h + j] = v;
+        }
+    }
+    let mut prod = vec![0.0f32; bc * h];
     for k in (0..t).rev() {
         for bi in 0..bc {
             let o = (k * bc + bi) * h..(k * bc + bi + 1) * h;
@@ -314,7 +322,19 @@ fn backward_chunk(
             rs: g,
             cs: 1,
         };
-        matmul(bc, h, g, &mut dh_prev, true, dg, wt);
+        if crate::simd::small_gemm(
+            isa,
+            bc,
+            h,
+            g,
+            &dgh[k * bc * g..(k + 1) * bc * g],
+            &w_ht,
+            &mut prod,
+        ) {
+            dh_prev.iter_mut().zip(&prod).for_each(|(a, v)| *a += v);
+        } else {
+            matmul(bc, h, g, &mut dh_prev, true, dg, wt);
+        }
         std::mem::swap(&mut dh, &mut dh_prev);
     }
     // ∂W_h = Σ_k h_prevᵀ dgh = H_prevᵀ [h, t·bc] · dGH [t·bc, 3h].
