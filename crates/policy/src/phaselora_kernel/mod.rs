@@ -8,6 +8,7 @@
 //! adjoints are short loops.
 
 use crate::host_gemm::{View, matmul};
+use crate::simd::{Isa, isa, simd_dispatch};
 
 /// Shapes of one fused PhaseLoRA delta.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,6 +90,60 @@ fn transposed(data: &[f32], cols: usize) -> View<'_> {
     }
 }
 
+/// `hk[row, j r + q] = c[s, j] h[row, q]`.
+#[inline(always)]
+fn scale_rows_body(d: DeltaDims, h: &[f32], c: &[f32], hk: &mut [f32]) {
+    let (r, k, kr) = (d.rank, d.terms, d.kr());
+    for (row, (hr, hkr)) in h.chunks_exact(r).zip(hk.chunks_exact_mut(kr)).enumerate() {
+        let cs = &c[(row / d.tokens) * k..][..k];
+        for (&cj, out) in cs.iter().zip(hkr.chunks_exact_mut(r)) {
+            for (o, &v) in out.iter_mut().zip(hr) {
+                *o = cj * v;
+            }
+        }
+    }
+}
+
+/// `dh[row, q] = Σ_j c[s, j] dhk[row, j r + q]`.
+#[inline(always)]
+fn unscale_rows_body(d: DeltaDims, dhk: &[f32], c: &[f32], dh: &mut [f32]) {
+    let (r, k, kr) = (d.rank, d.terms, d.kr());
+    for (row, (dhr, dr)) in dh.chunks_exact_mut(r).zip(dhk.chunks_exact(kr)).enumerate() {
+        let cs = &c[(row / d.tokens) * k..][..k];
+        for (&cj, part) in cs.iter().zip(dr.chunks_exact(r)) {
+            for (o, &v) in dhr.iter_mut().zip(part) {
+                *o += cj * v;
+            }
+        }
+    }
+}
+
+/// `dc[s, j] = Σ_{rows of s} Σ_q h[row, q] dhk[row, j r + q]`: per sample, the products are
+/// accumulated element-wise over its rows (vectorises), then each `r`-block is summed.
+#[inline(always)]
+fn coefficient_grads_body(d: DeltaDims, h: &[f32], dhk: &[f32], dc: &mut [f32]) {
+    let (r, k, kr, t) = (d.rank, d.terms, d.kr(), d.tokens);
+    let mut acc = vec![0.0f32; kr];
+    for (s, dcs) in dc.chunks_exact_mut(k).enumerate() {
+        acc.fill(0.0);
+        for row in s * t..(s + 1) * t {
+            let (hr, dr) = (&h[row * r..(row + 1) * r], &dhk[row * kr..(row + 1) * kr]);
+            for (a, part) in acc.chunks_exact_mut(r).zip(dr.chunks_exact(r)) {
+                for ((a, &p), &q) in a.iter_mut().zip(part).zip(hr) {
+                    *a += p * q;
+                }
+            }
+        }
+        for (dcj, a) in dcs.iter_mut().zip(acc.chunks_exact(r)) {
+            *dcj = a.iter().sum();
+        }
+    }
+}
+
+simd_dispatch!(scale_rows_body, scale_rows_avx512, scale_rows_avx2, (d: DeltaDims, h: &[f32], c: &[f32], hk: &mut [f32]));
+simd_dispatch!(unscale_rows_body, unscale_rows_avx512, unscale_rows_avx2, (d: DeltaDims, dhk: &[f32], c: &[f32], dh: &mut [f32]));
+simd_dispatch!(coefficient_grads_body, coefficient_grads_avx512, coefficient_grads_avx2, (d: DeltaDims, h: &[f32], dhk: &[f32], dc: &mut [f32]));
+
 /// `out = (c ⊙ x A) B`, `[n, d_out]`, and the tape when `tape`.
 pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<DeltaTape>) {
     let DeltaInputs { x, a, b, c } = inp;
@@ -108,14 +163,15 @@ pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<
         row_major(a, r),
     );
     let mut hk = vec![0.0f32; n * kr];
-    for (row, (hr, hkr)) in h.chunks_exact(r).zip(hk.chunks_exact_mut(kr)).enumerate() {
-        let cs = &c[(row / d.tokens) * k..][..k];
-        for (j, &cj) in cs.iter().enumerate() {
-            for (o, &v) in hkr[j * r..(j + 1) * r].iter_mut().zip(hr) {
-                *o = cj * v;
-            }
-        }
-    }
+    let isa = isa();
+    match isa {
+        // SAFETY: the CPU has the feature (checked by `isa()`).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { scale_rows_avx512(d, &h, c, &mut hk) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { scale_rows_avx2(d, &h, c, &mut hk) },
+        Isa::Base => scale_rows_body(d, &h, c, &mut hk),
+    };
     let mut out = vec![0.0f32; n * d.d_out];
     matmul(
         n,
@@ -171,28 +227,28 @@ pub fn backward(
     );
     if need[3] {
         let mut dc = vec![0.0f32; d.batch * k];
-        for (row, (hr, dr)) in tape.h.chunks_exact(r).zip(dhk.chunks_exact(kr)).enumerate() {
-            let dcs = &mut dc[(row / d.tokens) * k..][..k];
-            for (j, dcj) in dcs.iter_mut().enumerate() {
-                *dcj += dr[j * r..(j + 1) * r]
-                    .iter()
-                    .zip(hr)
-                    .map(|(a, b)| a * b)
-                    .sum::<f32>();
-            }
-        }
+        let isa = isa();
+        match isa {
+            // SAFETY: the CPU has the feature (checked by `isa()`).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { coefficient_grads_avx512(d, &tape.h, &dhk, &mut dc) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { coefficient_grads_avx2(d, &tape.h, &dhk, &mut dc) },
+            Isa::Base => coefficient_grads_body(d, &tape.h, &dhk, &mut dc),
+        };
         g.c = Some(dc);
     }
     if need[0] || need[1] {
         let mut dh = vec![0.0f32; n * r];
-        for (row, (dhr, dr)) in dh.chunks_exact_mut(r).zip(dhk.chunks_exact(kr)).enumerate() {
-            let cs = &c[(row / d.tokens) * k..][..k];
-            for (j, &cj) in cs.iter().enumerate() {
-                for (o, &v) in dhr.iter_mut().zip(&dr[j * r..(j + 1) * r]) {
-                    *o += cj * v;
-                }
-            }
-        }
+        let isa = isa();
+        match isa {
+            // SAFETY: the CPU has the feature (checked by `isa()`).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { unscale_rows_avx512(d, &dhk, c, &mut dh) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { unscale_rows_avx2(d, &dhk, c, &mut dh) },
+            Isa::Base => unscale_rows_body(d, &dhk, c, &mut dh),
+        };
         if need[1] {
             // dA = xᵀ dh
             let mut da = vec![0.0f32; d.d_in * r];
