@@ -36,6 +36,8 @@ pub struct Route {
     /// `[batch, 1, 1 + n_terms, 1]`: `1` (for `B0`) then the coefficients of the descriptor
     /// factors this kind has, in `(B_P, B_E, B_PE)` order (PhaseLoRA family only).
     pub stacked: Option<Tensor<4>>,
+    /// The same coefficients as `[batch, 1 + n_terms]` (one reshape per pass, not per layer).
+    pub coefficients: Option<Tensor<2>>,
 }
 
 impl Route {
@@ -67,6 +69,10 @@ impl Route {
             let k = cols.len();
             Tensor::cat(cols, 2).reshape([b, 1, k, 1])
         });
+        let coefficients = stacked.as_ref().map(|s| {
+            let [b, _, k, _] = s.dims();
+            s.clone().reshape([b, k])
+        });
         Self {
             p,
             e,
@@ -74,6 +80,7 @@ impl Route {
             c_e,
             c_pe,
             stacked,
+            coefficients,
         }
     }
 }

@@ -80,7 +80,10 @@ impl PhaseLoraAdapter {
                 k,
                 "route terms do not match the adapter's factors"
             );
-            let c = stacked.clone().reshape([b, k]);
+            let c = route
+                .coefficients
+                .clone()
+                .unwrap_or_else(|| stacked.clone().reshape([b, k]));
             let given = [
                 Some(self.lora_b0.val()),
                 self.lora_bp.as_ref().map(|p| p.val()),
