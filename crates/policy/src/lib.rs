@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod device;
 pub mod error;
+pub(crate) mod flex_io;
 pub mod flow;
 pub mod fsutil;
 pub mod gru_kernel;

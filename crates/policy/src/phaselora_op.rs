@@ -8,6 +8,7 @@
 //! adapter runs the composed ops.
 
 use crate::device::is_flex;
+use crate::flex_io::{from_host, host};
 use crate::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -16,7 +17,7 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::autodiff::{Autodiff, NodeId};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, Flex, backend_extension};
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use std::sync::Arc;
 
 /// The fused PhaseLoRA delta: `x: [b, t, d_in]`, `a: [d_in, r]`, per-sample coefficients
@@ -38,26 +39,6 @@ pub trait PhaseLoraBackend: Backend {
 
 /// Inputs of the op, in its argument order.
 type Inputs<'a> = [&'a FloatTensor<Flex>; 7];
-
-fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
-    match t.as_slice::<f32>() {
-        Some(s) => s.to_vec(),
-        None => t
-            .to_contiguous()
-            .as_slice::<f32>()
-            .map(<[f32]>::to_vec)
-            .unwrap_or_else(|| {
-                t.clone()
-                    .into_data()
-                    .try_into_vec::<f32>()
-                    .expect("fused PhaseLoRA: f32 tensor")
-            }),
-    }
-}
-
-fn from_host(v: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
-    FloatTensor::<Flex>::from_data(TensorData::new(v, shape))
-}
 
 fn dims_of(inp: &Inputs) -> (DeltaDims, [bool; 4]) {
     let [x, a, c, ..] = inp;

@@ -8,6 +8,7 @@
 //! (`cuda`, `wgpu`) [`fused_last_state`] returns `None` and the caller runs the composed ops.
 
 use crate::device::is_flex;
+use crate::flex_io::{from_host, host};
 use crate::gru_kernel::input::{self, InputDims, InputParams, InputTape};
 use crate::gru_kernel::{self, GruDims, GruTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -17,7 +18,7 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::autodiff::{Autodiff, NodeId};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, Flex, backend_extension};
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use std::sync::Arc;
 
 /// The fused router recurrence: history features `f: [b, t, F]`, history projection
@@ -40,26 +41,6 @@ pub trait RouterBackend: Backend {
         w_h: FloatTensor<Self>,
         b_h: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
-}
-
-fn host(t: &FloatTensor<Flex>) -> Vec<f32> {
-    match t.as_slice::<f32>() {
-        Some(s) => s.to_vec(),
-        None => t
-            .to_contiguous()
-            .as_slice::<f32>()
-            .map(<[f32]>::to_vec)
-            .unwrap_or_else(|| {
-                t.clone()
-                    .into_data()
-                    .try_into_vec::<f32>()
-                    .expect("fused router: f32 tensor")
-            }),
-    }
-}
-
-fn from_host(v: Vec<f32>, shape: Vec<usize>) -> FloatTensor<Flex> {
-    FloatTensor::<Flex>::from_data(TensorData::new(v, shape))
 }
 
 type Inputs<'a> = [&'a FloatTensor<Flex>; 9];
