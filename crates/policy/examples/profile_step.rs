@@ -18,12 +18,16 @@ fn med(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn main() -> anyhow::Result<()> {
-    phaselora_policy::threads::pin_global_pool();
-    let tmp = std::env::temp_dir().join(format!("profile_step_{}", std::process::id()));
+/// A synthetic dataset in a temp folder, its training set and the `small` config fitted to it.
+fn synth_setup(
+    name: &str,
+    episodes: usize,
+    steps: usize,
+) -> anyhow::Result<(std::path::PathBuf, TrainingSet, PolicyConfig)> {
+    let tmp = std::env::temp_dir().join(format!("{name}_{}", std::process::id()));
     let cfg_s = dataset::SynthConfig {
-        episodes: 4,
-        steps: 40,
+        episodes,
+        steps,
         image_size: 32,
         ..Default::default()
     };
@@ -32,8 +36,14 @@ fn main() -> anyhow::Result<()> {
     let tok = Tokenizer::for_dataset(&ds);
     let norm = TrainingSet::compute_stats(&ds)?;
     let set = TrainingSet::new(ds, norm, tok.clone(), &WeakTargetConfig::default())?;
-    let mut base = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
-    base.max_text_len = tok.max_len;
+    let mut cfg = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
+    cfg.max_text_len = tok.max_len;
+    Ok((tmp, set, cfg))
+}
+
+fn main() -> anyhow::Result<()> {
+    phaselora_policy::threads::pin_global_pool();
+    let (tmp, set, base) = synth_setup("profile_step", 4, 40)?;
     let ad = Device::flex().autodiff();
     let idx: Vec<(usize, usize)> = (0..32)
         .map(|i| set.index[(i * 7) % set.index.len()])
@@ -335,20 +345,7 @@ pub fn infer_timing() -> anyhow::Result<()> {
     use phaselora_policy::adapters::Route;
     use phaselora_policy::model_io::host_vec;
     use phaselora_policy::rng::SeededRng;
-    let tmp = std::env::temp_dir().join(format!("profile_inf_{}", std::process::id()));
-    let cfg_s = dataset::SynthConfig {
-        episodes: 2,
-        steps: 20,
-        image_size: 32,
-        ..Default::default()
-    };
-    dataset::generate(&tmp, &cfg_s)?;
-    let ds = EpisodeDataset::open(&tmp)?;
-    let tok = Tokenizer::for_dataset(&ds);
-    let norm = TrainingSet::compute_stats(&ds)?;
-    let set = TrainingSet::new(ds, norm, tok.clone(), &WeakTargetConfig::default())?;
-    let mut cfg = PolicyConfig::preset("small", cfg_s.cameras.clone(), 3, tok.vocab_size())?;
-    cfg.max_text_len = tok.max_len;
+    let (tmp, set, mut cfg) = synth_setup("profile_inf", 2, 20)?;
     cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
     let dev = Device::flex();
     let model = phaselora_policy::merge::merge_static(
