@@ -60,6 +60,13 @@ fn main() -> anyhow::Result<()> {
                 let _ = t.clone().into_data();
             }
             let a = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            let owned: Vec<_> = (0..reps).map(|_| t.clone().add_scalar(0.0)).collect();
+            let t0 = Instant::now();
+            for o in owned {
+                let _ = o.into_data();
+            }
+            let a2 = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
+            println!("n {n}: owned into_data {a2:.2} ns/elem");
             let t0 = Instant::now();
             for _ in 0..reps {
                 let _ = phaselora_policy::model_io::host_vec(t.clone());
