@@ -4,6 +4,9 @@
 //! `cargo run --release -p phaselora-policy --example profile_step -- lora phaselora` prints the
 //! forward / backward / optimizer split of a batch-32 step per adapter; without arguments it
 //! times the fused GRU kernel, the router, and the pieces of a PhaseLoRA inference chunk.
+//! Other modes: `kernels` (the host kernels, ten times), `mask` (the dropout keep-mask) and
+//! `steps:<adapter>` (three plain steps, for `valgrind --tool=callgrind
+//! --toggle-collect='*step_on_batch*'`).
 use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
@@ -50,48 +53,6 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
-    if names.first().map(String::as_str) == Some("copy") {
-        let dev = Device::flex();
-        for n in [2048usize, 16384, 131072] {
-            let t = phaselora_policy::rng::SeededRng::new(1).normal_tensor([n], 1.0, &dev);
-            let reps = 4_000_000 / n;
-            let t0 = Instant::now();
-            for _ in 0..reps {
-                let _ = t.clone().into_data();
-            }
-            let a = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
-            let owned: Vec<_> = (0..reps).map(|_| t.clone().add_scalar(0.0)).collect();
-            let t0 = Instant::now();
-            for o in owned {
-                let _ = o.into_data();
-            }
-            let a2 = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
-            println!("n {n}: owned into_data {a2:.2} ns/elem");
-            let t0 = Instant::now();
-            for _ in 0..reps {
-                let _ = phaselora_policy::model_io::host_vec(t.clone());
-            }
-            let b = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
-            let v = vec![0.5f32; n];
-            let t0 = Instant::now();
-            for _ in 0..reps {
-                let _ = burn::tensor::Tensor::<1>::from_data(
-                    burn::tensor::TensorData::new(v.clone(), [n]),
-                    &dev,
-                );
-            }
-            let c = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
-            let t0 = Instant::now();
-            for _ in 0..reps {
-                let _ = v.clone();
-            }
-            let d = t0.elapsed().as_secs_f64() * 1e9 / (reps * n) as f64;
-            println!(
-                "n {n}: into_data {a:.2} ns/elem, host_vec {b:.2}, from_data(+clone) {c:.2}, vec clone {d:.2}"
-            );
-        }
-        return Ok(());
-    }
     if names.first().map(String::as_str) == Some("mask") {
         let mut rng = phaselora_policy::rng::SeededRng::new(3);
         let mut v = vec![];
@@ -112,27 +73,6 @@ fn main() -> anyhow::Result<()> {
         for _ in 0..10 {
             kernel_timing();
         }
-        return Ok(());
-    }
-    if names.first().map(String::as_str) == Some("rec1") {
-        let gx = vec![0.01f32; 30 * 384];
-        let wh = vec![0.01f32; 128 * 384];
-        let bh = vec![0.0f32; 384];
-        let t = Instant::now();
-        for _ in 0..5000 {
-            let _ = phaselora_policy::gru_kernel::forward(
-                phaselora_policy::gru_kernel::GruDims {
-                    batch: 1,
-                    steps: 30,
-                    hidden: 128,
-                },
-                &gx,
-                &wh,
-                &bh,
-                false,
-            );
-        }
-        println!("rec1 {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / 5000.0);
         return Ok(());
     }
     if names.is_empty() {

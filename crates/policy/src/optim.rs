@@ -164,21 +164,6 @@ pub fn collect_grads<M: Module>(m: &M, grads: &Gradients) -> BTreeMap<String, Te
     collect(m, grads, false).0
 }
 
-/// Global L2 norm of a gradient set.
-pub fn global_norm(grads: &BTreeMap<String, Tensor<1>>) -> f32 {
-    if grads.is_empty() {
-        return 0.0;
-    }
-    norm_of(&Tensor::cat(grads.values().cloned().collect(), 0))
-}
-
-fn norm_of(flat: &Tensor<1>) -> f32 {
-    crate::model_io::host_vec(flat.clone().square().sum())
-        .first()
-        .map(|v| v.sqrt())
-        .unwrap_or(f32::NAN)
-}
-
 /// Writes updated values back (same shapes, same gradient requirement).
 struct WriteBack {
     values: BTreeMap<String, Tensor<1>>,

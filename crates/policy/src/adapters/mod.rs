@@ -33,10 +33,8 @@ pub struct Route {
     pub c_e: Tensor<3>,
     /// Coefficient of `B_PE`.
     pub c_pe: Tensor<3>,
-    /// `[batch, 1, 1 + n_terms, 1]`: `1` (for `B0`) then the coefficients of the descriptor
-    /// factors this kind has, in `(B_P, B_E, B_PE)` order (PhaseLoRA family only).
-    pub stacked: Option<Tensor<4>>,
-    /// The same coefficients as `[batch, 1 + n_terms]` (one reshape per pass, not per layer).
+    /// `[batch, 1 + n_terms]`: `1` (for `B0`) then the coefficients of the descriptor factors
+    /// this kind has, in `(B_P, B_E, B_PE)` order (PhaseLoRA family only).
     pub coefficients: Option<Tensor<2>>,
 }
 
@@ -58,7 +56,7 @@ impl Route {
             (AdapterKind::NoPe, false) => (p.clone(), e.clone(), zero),
             _ => (p.clone(), e.clone(), pe),
         };
-        let stacked = kind.is_phaselora_family().then(|| {
+        let coefficients = kind.is_phaselora_family().then(|| {
             let terms = kind.phase_terms(reference_route_modes);
             let mut cols = vec![p.ones_like()];
             for (on, c) in terms.into_iter().zip([&c_p, &c_e, &c_pe]) {
@@ -67,11 +65,7 @@ impl Route {
                 }
             }
             let k = cols.len();
-            Tensor::cat(cols, 2).reshape([b, 1, k, 1])
-        });
-        let coefficients = stacked.as_ref().map(|s| {
-            let [b, _, k, _] = s.dims();
-            s.clone().reshape([b, k])
+            Tensor::cat(cols, 2).reshape([b, k])
         });
         Self {
             p,
@@ -79,7 +73,6 @@ impl Route {
             c_p,
             c_e,
             c_pe,
-            stacked,
             coefficients,
         }
     }

@@ -69,35 +69,31 @@ impl PhaseLoraAdapter {
         let out = if factors.len() == 1 {
             linear(linear(x, self.lora_a.val(), None), self.lora_b0.val(), None)
         } else {
-            let stacked = route
-                .stacked
-                .as_ref()
-                .expect("PhaseLoRA route carries stacked coefficients");
-            let [b, t, _] = x.dims();
-            let k = factors.len();
-            assert_eq!(
-                stacked.dims()[2],
-                k,
-                "route terms do not match the adapter's factors"
-            );
             let c = route
                 .coefficients
                 .clone()
-                .unwrap_or_else(|| stacked.clone().reshape([b, k]));
+                .expect("PhaseLoRA route carries coefficients");
+            let [b, t, _] = x.dims();
+            let k = factors.len();
+            assert_eq!(
+                c.dims()[1],
+                k,
+                "route terms do not match the adapter's factors"
+            );
             let given = [
                 Some(self.lora_b0.val()),
                 self.lora_bp.as_ref().map(|p| p.val()),
                 self.lora_be.as_ref().map(|p| p.val()),
                 self.lora_bpe.as_ref().map(|p| p.val()),
             ];
-            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c, given) {
+            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c.clone(), given) {
                 Some(out) => out,
                 None => {
                     let h = linear(x, self.lora_a.val(), None);
                     let r = h.dims()[2];
                     let hk = h
                         .reshape([b, t, 1, r])
-                        .mul(stacked.clone())
+                        .mul(c.reshape([b, 1, k, 1]))
                         .reshape([b, t, k * r]);
                     linear(hk, Tensor::cat(factors, 0), None)
                 }
