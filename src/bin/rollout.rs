@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use phaselora::demo::{policy_observation, renderer};
 use phaselora_gym::Env;
-use phaselora_policy::policy::Policy;
+use phaselora_policy::inference::policy::Policy;
 use phaselora_sim::scripted::PickPlace;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -52,8 +52,8 @@ enum Actor {
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    // One rayon worker per CPU, pinned (see `phaselora_policy::threads`; PHASELORA_PIN_THREADS=0 turns it off).
-    phaselora_policy::threads::pin_global_pool();
+    // One rayon worker per CPU, pinned (see `phaselora_policy::util::threads`; PHASELORA_PIN_THREADS=0 turns it off).
+    phaselora_policy::util::threads::pin_global_pool();
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
@@ -63,7 +63,7 @@ fn main() -> Result<()> {
     let mut actor = match &args.policy {
         None => Actor::Scripted(None),
         Some(dir) => {
-            let device = phaselora_policy::device::parse_device(&args.device)?;
+            let device = phaselora_policy::util::device::parse_device(&args.device)?;
             let policy = Policy::load(dir, &device)
                 .with_context(|| format!("loading policy {}", dir.display()))?;
             if !policy.cfg.cameras.is_empty() {

@@ -4,8 +4,8 @@
 //! alone. `cargo run --release -p phaselora-policy --example adapter_bench`.
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};
-use phaselora_policy::model_io::host_vec;
-use phaselora_policy::rng::SeededRng;
+use phaselora_policy::util::model_io::host_vec;
+use phaselora_policy::util::rng::SeededRng;
 use std::time::Instant;
 
 /// A named way to compute one adapted projection.
@@ -17,7 +17,7 @@ fn med(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    phaselora_policy::threads::pin_global_pool();
+    phaselora_policy::util::threads::pin_global_pool();
     let dev = Device::flex().autodiff();
     let mut rng = SeededRng::new(0);
     let (b, t, din, dout, r) = (32, 10, 64, 128, 16);
@@ -60,7 +60,7 @@ fn main() {
             Box::new(|| {
                 let cc = stacked.clone().reshape([b, 4]);
                 linear(x.clone(), w.clone(), None)
-                    + phaselora_policy::phaselora_op::fused_delta(
+                    + phaselora_policy::kernels::phaselora_op::fused_delta(
                         x.clone(),
                         a.clone(),
                         cc,
@@ -105,7 +105,7 @@ fn main() {
 
 #[allow(dead_code)]
 pub fn kernel_only() {
-    use phaselora_policy::phaselora_kernel::{DeltaDims, DeltaInputs, backward, forward};
+    use phaselora_policy::kernels::phaselora_kernel::{DeltaDims, DeltaInputs, backward, forward};
     let d = DeltaDims {
         batch: 32,
         tokens: 10,

@@ -11,9 +11,9 @@ use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
-use phaselora_policy::weak_targets::WeakTargetConfig;
+use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use std::time::Instant;
 
 fn med(mut v: Vec<f64>) -> f64 {
@@ -45,7 +45,7 @@ fn synth_setup(
 }
 
 fn main() -> anyhow::Result<()> {
-    phaselora_policy::threads::pin_global_pool();
+    phaselora_policy::util::threads::pin_global_pool();
     let (tmp, set, base) = synth_setup("profile_step", 4, 40)?;
     let ad = Device::flex().autodiff();
     let idx: Vec<(usize, usize)> = (0..32)
@@ -54,7 +54,7 @@ fn main() -> anyhow::Result<()> {
     let batch = set.batch(&base, &idx, None, &ad)?;
     let names: Vec<String> = std::env::args().skip(1).collect();
     if names.first().map(String::as_str) == Some("mask") {
-        let mut rng = phaselora_policy::rng::SeededRng::new(3);
+        let mut rng = phaselora_policy::util::rng::SeededRng::new(3);
         let mut v = vec![];
         for _ in 0..50 {
             let t = Instant::now();
@@ -124,7 +124,7 @@ fn main() -> anyhow::Result<()> {
         for run in 0..8 {
             let t = Instant::now();
             let parts = compute_loss(&tr.model, &tr.cfg, &tr.train, &batch, &mut tr.rng);
-            let _ = phaselora_policy::model_io::host_vec(parts.total.clone());
+            let _ = phaselora_policy::util::model_io::host_vec(parts.total.clone());
             let t1 = t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
             let grads = parts.total.backward();
@@ -150,7 +150,7 @@ fn main() -> anyhow::Result<()> {
             );
             let (t4, t5) = if let Some((d, true)) = d {
                 let s = d.p.clone().sum() + d.e.clone().sum();
-                let _ = phaselora_policy::model_io::host_vec(s.clone());
+                let _ = phaselora_policy::util::model_io::host_vec(s.clone());
                 let t4 = t.elapsed().as_secs_f64() * 1e3;
                 let t = Instant::now();
                 let _g = s.backward();
@@ -182,7 +182,7 @@ fn main() -> anyhow::Result<()> {
 
 #[allow(dead_code)]
 pub fn kernel_timing() {
-    use phaselora_policy::gru_kernel::{self, GruDims};
+    use phaselora_policy::kernels::gru_kernel::{self, GruDims};
     let d = GruDims {
         batch: 32,
         steps: 30,
@@ -206,7 +206,7 @@ pub fn kernel_timing() {
         bw.push(t.elapsed().as_secs_f64() * 1e3);
     }
     println!("kernel fwd {:.2} ms bwd {:.2} ms", med(f), med(bw));
-    use phaselora_policy::gru_kernel::input::{self, InputDims, InputParams};
+    use phaselora_policy::kernels::gru_kernel::input::{self, InputDims, InputParams};
     let id = InputDims {
         batch: 32,
         steps: 30,
@@ -249,8 +249,8 @@ pub fn kernel_timing() {
 
 #[allow(dead_code)]
 pub fn router_timing() {
-    use phaselora_policy::model_io::host_vec;
-    use phaselora_policy::rng::SeededRng;
+    use phaselora_policy::util::model_io::host_vec;
+    use phaselora_policy::util::rng::SeededRng;
     use phaselora_policy::router::Router;
     let dev = Device::flex().autodiff();
     let mut rng = SeededRng::new(0);
@@ -290,21 +290,21 @@ pub fn router_timing() {
 #[allow(dead_code)]
 pub fn infer_timing() -> anyhow::Result<()> {
     use phaselora_policy::adapters::Route;
-    use phaselora_policy::model_io::host_vec;
-    use phaselora_policy::rng::SeededRng;
+    use phaselora_policy::util::model_io::host_vec;
+    use phaselora_policy::util::rng::SeededRng;
     let (tmp, set, mut cfg) = synth_setup("profile_inf", 2, 20)?;
     cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
     let dev = Device::flex();
-    let model = phaselora_policy::merge::merge_static(
+    let model = phaselora_policy::inference::merge::merge_static(
         VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev),
     );
     let batch = set.batch(&cfg, &[(0, 3)], None, &dev)?;
     let mut rng = SeededRng::new(0);
     let (mut a, mut b, mut c, mut d, mut e, mut f, mut g) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
-    let merger = phaselora_policy::merge::RouteMerger::new(&model).expect("phaselora layers");
+    let merger = phaselora_policy::inference::merge::RouteMerger::new(&model).expect("phaselora layers");
     let host_router =
-        phaselora_policy::host_router::HostRouter::new(model.router.as_ref().expect("router"));
+        phaselora_policy::inference::host_router::HostRouter::new(model.router.as_ref().expect("router"));
     let history = vec![[0.1f32; 7]; 30];
     let probe = |m: &VlaModel| {
         host_vec(
@@ -335,7 +335,7 @@ pub fn infer_timing() -> anyhow::Result<()> {
         let _ = host_vec(dd.p.clone());
         b.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
-        let pool = phaselora_policy::host_router::prefix_summary(
+        let pool = phaselora_policy::inference::host_router::prefix_summary(
             &host_vec(emb.clone()),
             &host_vec(batch.input.prefix_valid.clone()),
         );
@@ -347,7 +347,7 @@ pub fn infer_timing() -> anyhow::Result<()> {
         e.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
         let route = Route::new(AdapterKind::Phaselora, dd.p, dd.e, false);
-        let m = phaselora_policy::merge::merge_route(&model, &route);
+        let m = phaselora_policy::inference::merge::merge_route(&model, &route);
         let _ = probe(&m);
         c.push(t.elapsed().as_secs_f64() * 1e3);
         let t = Instant::now();
@@ -401,8 +401,8 @@ pub fn infer_timing() -> anyhow::Result<()> {
     let mut rec = vec![];
     for _ in 0..100 {
         let t = Instant::now();
-        let _ = phaselora_policy::gru_kernel::forward(
-            phaselora_policy::gru_kernel::GruDims {
+        let _ = phaselora_policy::kernels::gru_kernel::forward(
+            phaselora_policy::kernels::gru_kernel::GruDims {
                 batch: 1,
                 steps: 30,
                 hidden: 128,

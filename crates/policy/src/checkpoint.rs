@@ -19,8 +19,8 @@
 use crate::dataset::NormStats;
 use crate::error::{PolicyError, Result};
 use crate::model::PolicyConfig;
-use crate::model_io::{MapAction, ParamFn, PathMapper, is_adapter_path, list_params, param_data};
-use crate::tokenizer::Tokenizer;
+use crate::util::model_io::{MapAction, ParamFn, PathMapper, is_adapter_path, list_params, param_data};
+use crate::dataset::tokenizer::Tokenizer;
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
@@ -79,7 +79,7 @@ pub fn tensors_to_bytes(tensors: &BTreeMap<String, TensorData>, path: &Path) -> 
 
 /// Writes host tensors to a safetensors file atomically.
 pub fn save_tensors(path: &Path, tensors: &BTreeMap<String, TensorData>) -> Result<()> {
-    crate::fsutil::write_atomic(path, &tensors_to_bytes(tensors, path)?)
+    crate::util::fsutil::write_atomic(path, &tensors_to_bytes(tensors, path)?)
 }
 
 /// Reads a safetensors file; corrupt or truncated files fail with the tensor concerned.
@@ -205,21 +205,21 @@ pub fn save_checkpoint<M: Module>(
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| PolicyError::io(parent, e))?;
-    let tmp = crate::fsutil::temp_sibling(dir);
+    let tmp = crate::util::fsutil::temp_sibling(dir);
     std::fs::create_dir(&tmp).map_err(|e| PolicyError::io(&tmp, e))?;
     let (base, adapter) = split_params(model);
     save_tensors(&tmp.join("base.safetensors"), &base)?;
     if !adapter.is_empty() {
         save_tensors(&tmp.join("adapter.safetensors"), &adapter)?;
     }
-    crate::fsutil::write_json_atomic(&tmp.join("checkpoint.json"), extras.meta)?;
-    crate::fsutil::write_json_atomic(&tmp.join("norm_stats.json"), extras.norm)?;
-    crate::fsutil::write_json_atomic(&tmp.join("tokenizer.json"), extras.tokenizer)?;
+    crate::util::fsutil::write_json_atomic(&tmp.join("checkpoint.json"), extras.meta)?;
+    crate::util::fsutil::write_json_atomic(&tmp.join("norm_stats.json"), extras.norm)?;
+    crate::util::fsutil::write_json_atomic(&tmp.join("tokenizer.json"), extras.tokenizer)?;
     if let Some((opt, state)) = &extras.train_state {
         save_tensors(&tmp.join("optimizer.safetensors"), opt)?;
-        crate::fsutil::write_json_atomic(&tmp.join("train_state.json"), state)?;
+        crate::util::fsutil::write_json_atomic(&tmp.join("train_state.json"), state)?;
     }
-    let old: PathBuf = crate::fsutil::temp_sibling(dir);
+    let old: PathBuf = crate::util::fsutil::temp_sibling(dir);
     if dir.exists() {
         std::fs::rename(dir, &old).map_err(|e| PolicyError::io(dir, e))?;
     }
@@ -232,7 +232,7 @@ pub fn save_checkpoint<M: Module>(
 
 /// Reads `checkpoint.json`, `norm_stats.json` and `tokenizer.json` of a checkpoint folder.
 pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
-    let meta: CheckpointMeta = crate::fsutil::read_json(&dir.join("checkpoint.json"))?;
+    let meta: CheckpointMeta = crate::util::fsutil::read_json(&dir.join("checkpoint.json"))?;
     if meta.version != CHECKPOINT_VERSION {
         return Err(ck_err(
             &dir.join("checkpoint.json"),
@@ -245,7 +245,7 @@ pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
     }
     meta.policy.check()?;
     let tok_path = dir.join("tokenizer.json");
-    let tokenizer: Tokenizer = crate::fsutil::read_json(&tok_path)?;
+    let tokenizer: Tokenizer = crate::util::fsutil::read_json(&tok_path)?;
     if tokenizer.max_len != meta.policy.max_text_len
         || tokenizer.vocab_size() > meta.policy.vocab_size
     {
@@ -262,7 +262,7 @@ pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
     }
     Ok((
         meta,
-        crate::fsutil::read_json(&dir.join("norm_stats.json"))?,
+        crate::util::fsutil::read_json(&dir.join("norm_stats.json"))?,
         tokenizer,
     ))
 }

@@ -9,11 +9,11 @@ use phaselora_policy::dataset::{
     self, EpisodeDataset, EpisodeMeta, EpisodeWriter, Observation, RgbImage, StepRecord,
 };
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::model_io::{
+use phaselora_policy::util::model_io::{
     MapAction, ParamFn, PathMapper, count_params, host_vec, is_adapter_path, list_params,
 };
-use phaselora_policy::policy::Policy;
-use phaselora_policy::rng::SeededRng;
+use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::util::rng::SeededRng;
 
 mod common;
 use common::*;
@@ -147,7 +147,7 @@ fn parameter_counts_follow_the_formulas_and_highrank_matches() {
             rel * 100.0
         );
     }
-    let rows = phaselora_policy::params::table(
+    let rows = phaselora_policy::analysis::params::table(
         &base,
         &AdapterSettings::new(AdapterKind::Phaselora, 2, 4),
         &dev,
@@ -176,9 +176,9 @@ fn route_merge_equals_the_unmerged_forward() {
         let p = Tensor::<1>::from_floats([0.3], &dev);
         let e = Tensor::<1>::from_floats([0.8], &dev);
         let route = Route::new(kind, p, e, false);
-        let b = phaselora_policy::merge::merge_route(&model, &route);
+        let b = phaselora_policy::inference::merge::merge_route(&model, &route);
         // The host-side merger used by `Policy` gives the same weights up to rounding.
-        if let Some(mg) = phaselora_policy::merge::RouteMerger::new(&model) {
+        if let Some(mg) = phaselora_policy::inference::merge::RouteMerger::new(&model) {
             let h = mg.merge(&model, kind.route_coefficients(0.3, 0.8, false));
             for (lb, lh) in b.expert_layers.iter().zip(&h.expert_layers) {
                 for (pb, ph) in lb.proj.all().iter().zip(lh.proj.all()) {
@@ -227,7 +227,7 @@ fn static_merge_equals_the_unmerged_forward() {
         let cfg = with_adapter(&tiny(&set), kind);
         let model = VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev);
         let model = model.map(&mut PathMapper::new(Randomise(SeededRng::new(8))));
-        let merged = phaselora_policy::merge::merge_static(model.clone());
+        let merged = phaselora_policy::inference::merge::merge_static(model.clone());
         let batch = set.batch(&cfg, &[(1, 4)], None, &dev).unwrap();
         let x = SeededRng::new(1).normal_tensor([1, cfg.horizon, 7], 1.0, &dev);
         let tau = Tensor::<1>::from_floats([0.7], &dev);
@@ -342,7 +342,7 @@ fn policy_host_fast_path_matches_the_tensor_path() {
         policy.reset(3);
         let (chunk, normalised) = policy.infer_with_history(&obs, &history).unwrap();
 
-        let model = phaselora_policy::merge::merge_static(model);
+        let model = phaselora_policy::inference::merge::merge_static(model);
         let mut state = s.state.clone();
         set.norm.state.normalise(&mut state);
         let input = dataset::build_input(
@@ -364,8 +364,8 @@ fn policy_host_fast_path_matches_the_tensor_path() {
         assert!((chunk.p_hat.unwrap() - p).abs() < 1e-5, "{kind}: P̂");
         assert!((chunk.e_hat.unwrap() - e).abs() < 1e-5, "{kind}: Ê");
         let route = Route::new(kind, d.p, d.e, false);
-        let merged = phaselora_policy::merge::merge_route(&model, &route);
-        let noise = phaselora_policy::flow::noise(&mut rng, [1, cfg.horizon, 7], &dev);
+        let merged = phaselora_policy::inference::merge::merge_route(&model, &route);
+        let noise = phaselora_policy::model::flow::noise(&mut rng, [1, cfg.horizon, 7], &dev);
         let x =
             host_vec(merged.sample(&cache, noise, cfg.euler_steps, &mut AdapterCtx::plain(true)));
         let diff = normalised

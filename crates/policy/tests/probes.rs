@@ -7,9 +7,9 @@ use burn::tensor::{Device, Tensor};
 use common::*;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::model_io::host_vec;
-use phaselora_policy::optim::collect_grads;
-use phaselora_policy::rng::SeededRng;
+use phaselora_policy::util::model_io::host_vec;
+use phaselora_policy::train::optim::collect_grads;
+use phaselora_policy::util::rng::SeededRng;
 
 /// Timing probe (not a test of behaviour): router forward+backward at batch 32, `small` preset.
 /// Run with `cargo test --release -p phaselora-policy --test policy -- --ignored --nocapture`.
@@ -135,7 +135,7 @@ fn probe_inference_overhead() {
     let mut cfg = small.clone();
     cfg.max_text_len = set.tokenizer.max_len;
     cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
-    let model = phaselora_policy::merge::merge_static(
+    let model = phaselora_policy::inference::merge::merge_static(
         VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev),
     );
     let batch = set.batch(&cfg, &[(0, 3)], None, &dev).unwrap();
@@ -157,7 +157,7 @@ fn probe_inference_overhead() {
         let t_router = t.elapsed();
         let t = std::time::Instant::now();
         let route = Route::new(AdapterKind::Phaselora, d.p, d.e, false);
-        let m = phaselora_policy::merge::merge_route(&model, &route);
+        let m = phaselora_policy::inference::merge::merge_route(&model, &route);
         let _ = host_vec(m.expert_layers[3].proj.down.weight.val());
         let t_merge = t.elapsed();
         let t = std::time::Instant::now();

@@ -8,10 +8,10 @@ use common::*;
 use phaselora_policy::adapters::AdapterKind;
 use phaselora_policy::dataset::Observation;
 use phaselora_policy::model::VlaModel;
-use phaselora_policy::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
-use phaselora_policy::optim::collect_grads;
-use phaselora_policy::policy::Policy;
-use phaselora_policy::rng::SeededRng;
+use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
+use phaselora_policy::train::optim::collect_grads;
+use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::util::rng::SeededRng;
 use phaselora_policy::train::{Trainer, compute_loss};
 
 #[test]
@@ -249,8 +249,8 @@ fn checkpoint_roundtrip_is_bitwise_and_resume_equals_uninterrupted() {
 /// same update as the term built into the loss graph, and reports the same value.
 #[test]
 fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
-    use phaselora_policy::loss::{descriptor_penalty, descriptor_regulariser};
-    use phaselora_policy::optim::AdamW;
+    use phaselora_policy::train::loss::{descriptor_penalty, descriptor_regulariser};
+    use phaselora_policy::train::optim::AdamW;
     let (_d, set) = synth("l2", 3, 10);
     let dev = Device::flex().autodiff();
     let cfg = with_adapter(&tiny(&set), AdapterKind::Phaselora);

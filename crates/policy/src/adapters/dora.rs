@@ -3,7 +3,7 @@
 //! (Sec. 4.3), `m` initialised to `||W||`.
 
 use super::lora::LoraAdapter;
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};

@@ -2,7 +2,7 @@
 //! the public code). Stored in Burn's row layout: `A: [d_in, r]`, `B: [r, d_out]`, so the update of
 //! `y = x W` is `(α/r) (x A) B`.
 
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};

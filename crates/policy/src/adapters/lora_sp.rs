@@ -8,7 +8,7 @@
 //! energy fraction of the top `k = ⌈r/2⌉` values, and router `1e-3 · (balance + z)`, with
 //! `balance = r Σ_j p̄_j² − 1` (`p̄` the token-mean of `s/Σs`) and `z = mean(logsumexp(logits)²)`.
 
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::activation::{silu, softplus};
 use burn::tensor::module::linear;
@@ -133,7 +133,7 @@ impl SpAdapter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model_io::host_vec;
+    use crate::util::model_io::host_vec;
     use burn::tensor::TensorData;
 
     #[test]

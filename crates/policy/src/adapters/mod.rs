@@ -14,7 +14,7 @@ pub mod scalar_gate;
 
 pub use kind::AdapterKind;
 
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};

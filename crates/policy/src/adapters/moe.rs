@@ -2,7 +2,7 @@
 //! `g(x) = softmax(x W_g)` over `N` LoRA experts (soft routing, no top-k). Expert ranks are chosen
 //! to match PhaseLoRA's trainable parameters.
 
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::activation::softmax;
 use burn::tensor::module::linear;

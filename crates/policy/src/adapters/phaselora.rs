@@ -5,10 +5,10 @@
 //! by all layers, tokens and denoising steps. The forward never materialises `B_t`: it scales the
 //! rank-`r` activations `h = xA` by `[1, c_P, c_E, c_PE]` and multiplies once by the stacked
 //! factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`): one fused op on the CPU backend
-//! ([`crate::phaselora_op`]), composed tensor ops elsewhere.
+//! ([`crate::kernels::phaselora_op`]), composed tensor ops elsewhere.
 
 use super::Route;
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};
@@ -86,7 +86,7 @@ impl PhaseLoraAdapter {
                 self.lora_be.as_ref().map(|p| p.val()),
                 self.lora_bpe.as_ref().map(|p| p.val()),
             ];
-            match crate::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c.clone(), given) {
+            match crate::kernels::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c.clone(), given) {
                 Some(out) => out,
                 None => {
                     let h = linear(x, self.lora_a.val(), None);

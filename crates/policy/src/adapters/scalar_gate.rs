@@ -3,7 +3,7 @@
 //! direction never changes with the descriptors; only its scale does.
 
 use super::{Route, lora::LoraAdapter};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor};
 

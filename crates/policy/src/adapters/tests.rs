@@ -1,6 +1,6 @@
 //! Adapter tests: exact LoRA equivalence, rank bound, update direction.
 use super::*;
-use crate::model_io::host_vec;
+use crate::util::model_io::host_vec;
 use burn::tensor::TensorData;
 
 fn dev() -> Device {
@@ -161,7 +161,7 @@ fn materialised_update_has_rank_at_most_r() {
 
 #[test]
 fn scalar_gate_never_changes_direction_but_phaselora_does() {
-    use crate::update_direction::direction_distance;
+    use crate::analysis::update_direction::direction_distance;
     let mut rng = SeededRng::new(9);
     let (d_in, d_out, r) = (12, 10, 4);
     let a = rng.normal_tensor([d_in, r], 1.0, &dev());
@@ -194,7 +194,7 @@ fn scalar_gate_never_changes_direction_but_phaselora_does() {
     }
     // The Gram form equals the materialised Frobenius inner product.
     let (bt, bs) = (b.clone() + bp.clone(), b.clone() + be.clone());
-    let inner = crate::update_direction::update_inner(&a, &bt, &bs);
+    let inner = crate::analysis::update_direction::update_inner(&a, &bt, &bs);
     let direct = host_vec(a.clone().matmul(bt).mul(a.matmul(bs)).sum())[0];
     assert!(
         (inner - direct).abs() <= 1e-3 * direct.abs().max(1.0),

@@ -12,12 +12,12 @@ use anyhow::Result;
 use clap::Parser;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
-use phaselora_policy::device::parse_device;
+use phaselora_policy::util::device::parse_device;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::policy::Policy;
-use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::train::{TrainConfig, Trainer};
-use phaselora_policy::weak_targets::WeakTargetConfig;
+use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -64,7 +64,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let pinned = phaselora_policy::threads::pin_global_pool();
+    let pinned = phaselora_policy::util::threads::pin_global_pool();
     let runs = args.runs.max(5);
     let tmp = std::env::temp_dir().join(format!("bench_policy_{}", std::process::id()));
     let cfg_s = dataset::SynthConfig {

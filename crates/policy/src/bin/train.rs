@@ -15,11 +15,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::checkpoint;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
-use phaselora_policy::device::parse_device;
+use phaselora_policy::util::device::parse_device;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::tokenizer::Tokenizer;
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::train::{TrainConfig, Trainer};
-use phaselora_policy::weak_targets::WeakTargetConfig;
+use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -235,8 +235,8 @@ fn open_set(data: &Path, norm: Option<dataset::NormStats>, tok: Tokenizer) -> Re
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    // One rayon worker per CPU, pinned (see `phaselora_policy::threads`; PHASELORA_PIN_THREADS=0 turns it off).
-    phaselora_policy::threads::pin_global_pool();
+    // One rayon worker per CPU, pinned (see `phaselora_policy::util::threads`; PHASELORA_PIN_THREADS=0 turns it off).
+    phaselora_policy::util::threads::pin_global_pool();
     match cli.cmd {
         Cmd::Synth {
             out,
@@ -334,7 +334,7 @@ fn main() -> Result<()> {
             expert_rank,
         } => {
             let cfg = PolicyConfig::preset(&preset, vec!["base".into(), "wrist".into()], 3, 128)?;
-            let rows = phaselora_policy::params::table(
+            let rows = phaselora_policy::analysis::params::table(
                 &cfg,
                 &AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank),
                 &burn::tensor::Device::flex(),

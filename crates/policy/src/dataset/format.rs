@@ -112,7 +112,7 @@ impl EpisodeWriter {
     pub fn create(dir: impl AsRef<Path>, meta: EpisodeMeta) -> Result<Self> {
         let root = dir.as_ref().to_path_buf();
         std::fs::create_dir_all(&root).map_err(|e| PolicyError::io(&root, e))?;
-        let tmp = crate::fsutil::temp_sibling(&root.join("episode"));
+        let tmp = crate::util::fsutil::temp_sibling(&root.join("episode"));
         std::fs::create_dir(&tmp).map_err(|e| PolicyError::io(&tmp, e))?;
         let file = tmp.join("steps.bin");
         let f = std::fs::File::create(&file).map_err(|e| PolicyError::io(&file, e))?;
@@ -216,7 +216,7 @@ impl EpisodeWriter {
             state_dim: self.state_dim,
             cameras: self.cameras.clone().unwrap_or_default(),
         };
-        crate::fsutil::write_json_atomic(&self.tmp.join("episode.json"), &header)?;
+        crate::util::fsutil::write_json_atomic(&self.tmp.join("episode.json"), &header)?;
         // Allocate the next free index; a concurrent writer that wins the name makes rename fail
         // (non-empty target), and we move on to the next index.
         let mut index = next_episode_index(&self.root)?;

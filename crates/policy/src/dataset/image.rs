@@ -5,7 +5,7 @@
 //! and saturation ×[0.5, 1.5]. Rotation (±5° in the public code) is not applied.
 
 use super::format::RgbImage;
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 
 /// Random augmentation parameters of one view.
 #[derive(Clone, Copy, Debug)]

@@ -6,10 +6,10 @@ use super::reader::EpisodeDataset;
 use super::stats::NormStats;
 use crate::error::{PolicyError, Result};
 use crate::model::{ModelInput, PolicyConfig};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use crate::router::{history_features, offline_history};
-use crate::tokenizer::Tokenizer;
-use crate::weak_targets::{WeakTargetConfig, weak_targets};
+use crate::dataset::tokenizer::Tokenizer;
+use crate::router::weak_targets::{WeakTargetConfig, weak_targets};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 /// A borrowed sample: images, normalised state, instruction.

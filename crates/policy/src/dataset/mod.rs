@@ -1,10 +1,11 @@
 //! Demonstration episodes: on-disk format, writer, lazy reader, validation, normalisation
-//! statistics, and a synthetic generator.
+//! statistics, the tokenizer, batching and a synthetic generator.
 
 pub mod format;
 pub mod reader;
 pub mod stats;
 pub mod synth;
+pub mod tokenizer;
 
 pub use format::{
     CameraInfo, EpisodeHeader, EpisodeMeta, EpisodeWriter, FORMAT_VERSION, RgbImage, StepRecord,

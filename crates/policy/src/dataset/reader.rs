@@ -38,7 +38,7 @@ pub struct EpisodeDataset {
 
 fn read_header(dir: &Path) -> Result<EpisodeHeader> {
     let path = dir.join("episode.json");
-    let header: EpisodeHeader = crate::fsutil::read_json(&path)?;
+    let header: EpisodeHeader = crate::util::fsutil::read_json(&path)?;
     if header.format != FORMAT_NAME {
         return Err(PolicyError::dataset(
             &path,

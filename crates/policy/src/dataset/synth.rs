@@ -9,7 +9,7 @@
 
 use super::format::{EpisodeMeta, EpisodeWriter, RgbImage, StepRecord};
 use crate::error::Result;
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use std::path::Path;
 
 /// Parameters of the synthetic dataset.

@@ -1,7 +1,7 @@
 //! Building blocks: dense layers, RMSNorm, adaRMS modulation, attention, time embedding.
 
 use crate::adapters::{AdaptedLinear, AdapterCtx};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::nn::Linear;
 use burn::tensor::activation::softmax;
@@ -207,7 +207,7 @@ pub fn gelu_tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model_io::host_vec;
+    use crate::util::model_io::host_vec;
 
     #[test]
     fn fast_activations_match_burn() {

@@ -1,6 +1,7 @@
-//! The mini-VLA policy network and its configuration.
+//! The mini-VLA policy network, its configuration and flow matching.
 
 pub mod config;
+pub mod flow;
 pub mod layers;
 pub mod vla;
 

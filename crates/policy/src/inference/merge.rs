@@ -123,7 +123,7 @@ impl RouteMerger {
     /// Caches the PhaseLoRA layers of `model`; `None` if its expert has other descriptor-dependent
     /// adapters (the scalar gate) or no PhaseLoRA layer at all.
     pub fn new(model: &VlaModel) -> Option<Self> {
-        use crate::model_io::host_vec;
+        use crate::util::model_io::host_vec;
         let mut layers = Vec::new();
         for (li, l) in model.expert_layers.iter().enumerate() {
             for (pi, p) in l.proj.all().into_iter().enumerate() {
@@ -182,7 +182,7 @@ pub struct MergedWeights(Vec<Vec<f32>>);
 impl MergeLayer {
     /// `W0 + A ΔB` with `ΔB = Σ c_k (s B_k)`.
     fn merged(&self, c: [f32; 3]) -> Vec<f32> {
-        use crate::host_gemm::{View, matmul};
+        use crate::kernels::host_gemm::{View, matmul};
         let mut db = vec![0.0f32; self.rank * self.d_out];
         for (f, ck) in self.factors.iter().zip(c) {
             if let Some(f) = f {

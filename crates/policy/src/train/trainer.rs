@@ -1,6 +1,6 @@
-//! The training loop shared by `pretrain` and `finetune` (losses in [`crate::loss`]).
+//! The training loop shared by `pretrain` and `finetune` (losses in [`crate::train::loss`]).
 
-pub use crate::loss::{
+pub use crate::train::loss::{
     LossParts, bce_with_logits, compute_loss, descriptor_regulariser, descriptors, huber,
 };
 
@@ -8,9 +8,9 @@ use crate::checkpoint::{self, CheckpointExtras, CheckpointMeta};
 use crate::dataset::{TrainBatch, TrainingSet};
 use crate::error::{PolicyError, Result};
 use crate::model::{PolicyConfig, VlaModel};
-use crate::model_io::{is_adapter_path, set_trainable};
-use crate::optim::{AdamW, AdamWSettings, learning_rate};
-use crate::rng::{RngState, SeededRng};
+use crate::util::model_io::{is_adapter_path, set_trainable};
+use crate::train::optim::{AdamW, AdamWSettings, learning_rate};
+use crate::util::rng::{RngState, SeededRng};
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -113,7 +113,7 @@ pub struct Trainer {
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
-    crate::model_io::host_vec(t)
+    crate::util::model_io::host_vec(t)
         .first()
         .copied()
         .unwrap_or(f32::NAN)
@@ -190,7 +190,7 @@ impl Trainer {
         let grads = parts.total.backward();
         let lr = learning_rate(self.step, self.train.lr, self.train.warmup);
         let model = self.model.clone();
-        let penalty = crate::loss::descriptor_penalty(&self.train);
+        let penalty = crate::train::loss::descriptor_penalty(&self.train);
         let (model, report) = self.opt.step_with_l2(model, &grads, lr, penalty);
         let grad_norm = report.grad_norm;
         self.model = model;
@@ -218,7 +218,7 @@ impl Trainer {
         &self,
         dir: &Path,
         set_norm: &crate::dataset::NormStats,
-        tok: &crate::tokenizer::Tokenizer,
+        tok: &crate::dataset::tokenizer::Tokenizer,
     ) -> Result<()> {
         let meta = CheckpointMeta {
             version: checkpoint::CHECKPOINT_VERSION,
@@ -251,7 +251,7 @@ impl Trainer {
     /// Continues a run from a checkpoint written by [`save`](Self::save).
     pub fn resume(dir: &Path, device: &Device) -> Result<Self> {
         let (meta, _, _) = checkpoint::load_meta(dir)?;
-        let state: TrainState = crate::fsutil::read_json(&dir.join("train_state.json"))?;
+        let state: TrainState = crate::util::fsutil::read_json(&dir.join("train_state.json"))?;
         let model = VlaModel::new(&meta.policy, meta.init_seed, device).attach_adapters(
             &meta.policy,
             meta.init_seed,

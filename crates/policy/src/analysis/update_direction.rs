@@ -8,7 +8,7 @@
 
 use crate::adapters::{Adapter, AdapterKind};
 use crate::model::VlaModel;
-use crate::model_io::host_vec;
+use crate::util::model_io::host_vec;
 use burn::tensor::Tensor;
 
 /// How one layer's update depends on the descriptors.

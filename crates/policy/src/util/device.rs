@@ -38,7 +38,7 @@ pub fn parse_device(name: &str) -> Result<Device> {
 }
 
 /// Whether `device` runs on the flex CPU backend (with or without autodiff): the backend the
-/// fused host ops ([`crate::router_op`], [`crate::phaselora_op`]) are implemented for.
+/// fused host ops ([`crate::kernels::router_op`], [`crate::kernels::phaselora_op`]) are implemented for.
 pub fn is_flex(device: &Device) -> bool {
     matches!(
         device.as_dispatch().clone().inner(),

@@ -4,7 +4,7 @@
 //! `gx = x W_i + b_i`, with the backward pass. Dense `gemm` products throughout: on this CPU a
 //! dense `h × 3h` product beat a sparse treatment of the ~10 % dropped entries.
 
-use crate::host_gemm::{View, matmul};
+use crate::kernels::host_gemm::{View, matmul};
 
 /// Shapes of the input side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,16 +1,16 @@
 //! The router's history projection, dropout, GRU input projection and recurrence as one fused
 //! Burn operation on the CPU (`flex`) backend, with a hand-written backward pass
-//! ([`crate::gru_kernel`], [`crate::gru_kernel::input`]).
+//! ([`crate::kernels::gru_kernel`], [`crate::kernels::gru_kernel::input`]).
 //!
 //! Composed, the router records ~17 tensor ops per time step (~500 for its 30 steps, twice that
 //! in the backward pass) plus the projection, conditioning and dropout ops; this op records one.
 //! It is a Burn backend extension implemented for `Flex` and `Autodiff<Flex>`; on other devices
 //! (`cuda`, `wgpu`) [`fused_last_state`] returns `None` and the caller runs the composed ops.
 
-use crate::device::is_flex;
-use crate::flex_io::{from_host, host};
-use crate::gru_kernel::input::{self, InputDims, InputParams, InputTape};
-use crate::gru_kernel::{self, GruDims, GruTape};
+use crate::util::device::is_flex;
+use crate::kernels::flex_io::{from_host, host};
+use crate::kernels::gru_kernel::input::{self, InputDims, InputParams, InputTape};
+use crate::kernels::gru_kernel::{self, GruDims, GruTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;

@@ -1,5 +1,5 @@
-//! Host copies of flex backend tensors, for the fused ops ([`crate::router_op`],
-//! [`crate::phaselora_op`]).
+//! Host copies of flex backend tensors, for the fused ops ([`crate::kernels::router_op`],
+//! [`crate::kernels::phaselora_op`]).
 
 use burn::backend::Flex;
 use burn::backend::tensor::FloatTensor;

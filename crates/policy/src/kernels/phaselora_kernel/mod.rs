@@ -1,5 +1,5 @@
 //! Host `f32` kernels of the PhaseLoRA update `ΔW_t x` for a batch (forward and backward), used
-//! by the fused op in [`crate::phaselora_op`].
+//! by the fused op in [`crate::kernels::phaselora_op`].
 //!
 //! For rows `x: [n, d_in]` (sample `s = row / tokens`), shared `A: [d_in, r]`, stacked factors
 //! `B = [B0; B_P; B_E; B_PE]: [k r, d_out]` and per-sample coefficients `c: [batch, k]`
@@ -7,8 +7,8 @@
 //! products of the forward and backward are `gemm` calls; the coefficient scaling and its
 //! adjoints are short loops.
 
-use crate::host_gemm::{View, matmul};
-use crate::simd::{Isa, isa, simd_dispatch};
+use crate::kernels::host_gemm::{View, matmul};
+use crate::kernels::simd::{Isa, isa, simd_dispatch};
 
 /// Shapes of one fused PhaseLoRA delta.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,5 +1,5 @@
 //! The PhaseLoRA update `(c ⊙ x A) [B0; B_P; B_E; B_PE]` as one fused Burn operation on the CPU
-//! (`flex`) backend, with a hand-written backward pass ([`crate::phaselora_kernel`]).
+//! (`flex`) backend, with a hand-written backward pass ([`crate::kernels::phaselora_kernel`]).
 //!
 //! Composed, one adapted layer records ~8 autodiff ops (two products, the coefficient broadcast,
 //! reshapes, the concatenation) and moves the `[n, k r]` scaled activations through the graph;
@@ -7,9 +7,9 @@
 //! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
 //! adapter runs the composed ops.
 
-use crate::device::is_flex;
-use crate::flex_io::{from_host, host};
-use crate::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
+use crate::util::device::is_flex;
+use crate::kernels::flex_io::{from_host, host};
+use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
@@ -251,8 +251,8 @@ pub fn fused_delta(
 
 #[cfg(test)]
 mod tests {
-    use crate::model_io::host_vec;
-    use crate::rng::SeededRng;
+    use crate::util::model_io::host_vec;
+    use crate::util::rng::SeededRng;
     use burn::tensor::module::linear;
     use burn::tensor::{Device, Tensor};
 

@@ -1,7 +1,7 @@
 //! Loading a checkpoint and running closed-loop inference.
 //!
 //! ```no_run
-//! # use phaselora_policy::{policy::Policy, dataset::{Observation, RgbImage}};
+//! # use phaselora_policy::{inference::policy::Policy, dataset::{Observation, RgbImage}};
 //! let device = burn::tensor::Device::flex();
 //! let mut policy = Policy::load("runs/ft/checkpoint", &device)?;
 //! policy.reset(0); // at every episode start: clears the router history, reseeds the noise
@@ -16,9 +16,9 @@ use crate::checkpoint;
 use crate::dataset::{NormStats, Observation, RgbImage, build_input};
 use crate::error::Result;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use crate::router::ActionHistory;
-use crate::tokenizer::Tokenizer;
+use crate::dataset::tokenizer::Tokenizer;
 use burn::tensor::Device;
 use std::path::Path;
 
@@ -49,9 +49,9 @@ pub struct Policy {
     pub execute_steps: usize,
     /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
     /// construction: build a new policy, not just a new `model`, after changing weights).
-    merger: Option<crate::merge::RouteMerger>,
-    /// Host copy of the router with its input projections folded (see [`crate::host_router`]).
-    host_router: Option<crate::host_router::HostRouter>,
+    merger: Option<crate::inference::merge::RouteMerger>,
+    /// Host copy of the router with its input projections folded (see [`crate::inference::host_router`]).
+    host_router: Option<crate::inference::host_router::HostRouter>,
     rng: SeededRng,
     device: Device,
 }
@@ -71,7 +71,7 @@ impl Policy {
         Ok(Self::from_parts(cfg, model, norm, tokenizer, device))
     }
 
-    /// Wraps an in-memory model (static adapters are merged into the weights, see [`crate::merge`]).
+    /// Wraps an in-memory model (static adapters are merged into the weights, see [`crate::inference::merge`]).
     pub fn from_parts(
         cfg: PolicyConfig,
         model: VlaModel,
@@ -79,12 +79,12 @@ impl Policy {
         tokenizer: Tokenizer,
         device: &Device,
     ) -> Self {
-        let model = crate::merge::merge_static(model);
-        let merger = crate::merge::RouteMerger::new(&model);
+        let model = crate::inference::merge::merge_static(model);
+        let merger = crate::inference::merge::RouteMerger::new(&model);
         let host_router = model
             .router
             .as_ref()
-            .map(crate::host_router::HostRouter::new);
+            .map(crate::inference::host_router::HostRouter::new);
         let history = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
         let execute_steps = cfg.router_chunk_prefix;
         Self {
@@ -146,9 +146,9 @@ impl Policy {
             (Some(hr), Some(mg), Some((kind, reference)))
                 if kind != crate::adapters::AdapterKind::RandomDescriptors =>
             {
-                let pool = crate::host_router::prefix_summary(
-                    &crate::model_io::host_vec(emb.clone()),
-                    &crate::model_io::host_vec(input.prefix_valid.clone()),
+                let pool = crate::inference::host_router::prefix_summary(
+                    &crate::util::model_io::host_vec(emb.clone()),
+                    &crate::util::model_io::host_vec(input.prefix_valid.clone()),
                 );
                 let features = crate::router::history_features(history);
                 Some((hr, mg, kind, reference, pool, features))
@@ -197,7 +197,7 @@ impl Policy {
                                 )
                             };
                             let route = Route::new(a.kind, t(p), t(e), a.reference_route_modes);
-                            let merged = crate::merge::merge_route(&self.model, &route);
+                            let merged = crate::inference::merge::merge_route(&self.model, &route);
                             ctx.route = Some(route);
                             merged
                         }
@@ -207,14 +207,14 @@ impl Policy {
                 None => (None, None, None),
             },
         };
-        let noise = crate::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
+        let noise = crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
             noise,
             self.cfg.euler_steps,
             &mut ctx,
         );
-        let v = crate::model_io::host_vec(x);
+        let v = crate::util::model_io::host_vec(x);
         let normalised: Vec<[f32; 7]> = v
             .chunks_exact(7)
             .map(|c| {
@@ -254,16 +254,16 @@ impl Policy {
         if let Some(hr) = &self.host_router
             && kind != crate::adapters::AdapterKind::RandomDescriptors
         {
-            let pool = crate::host_router::prefix_summary(
-                &crate::model_io::host_vec(emb.clone()),
-                &crate::model_io::host_vec(input.prefix_valid.clone()),
+            let pool = crate::inference::host_router::prefix_summary(
+                &crate::util::model_io::host_vec(emb.clone()),
+                &crate::util::model_io::host_vec(input.prefix_valid.clone()),
             );
             return Some(hr.descriptors(&pool, state, &crate::router::history_features(history)));
         }
         let (d, _) =
             crate::train::descriptors(&self.model, &self.cfg, emb, input, &mut self.rng, false)?;
-        let p = crate::model_io::host_vec(d.p).first().copied()?;
-        let e = crate::model_io::host_vec(d.e).first().copied()?;
+        let p = crate::util::model_io::host_vec(d.p).first().copied()?;
+        let e = crate::util::model_io::host_vec(d.e).first().copied()?;
         Some((p, e))
     }
 }

@@ -1,6 +1,6 @@
 //! Host-side GRU recurrence with a hand-written backward pass (BPTT), on plain `f32` slices.
 //!
-//! Used by [`crate::router_op`] on the CPU backend, where it replaces ~17 autodiff-tracked tensor
+//! Used by [`crate::kernels::router_op`] on the CPU backend, where it replaces ~17 autodiff-tracked tensor
 //! ops per time step with one fused loop plus one `gemm` call. Same maths as the composed
 //! [`crate::router::Gru`] (PyTorch gate convention, `h0 = 0`); the input side
 //! (`gx = x W_i + b_i` with the history projection and dropout folded in) is in [`input`]:
@@ -10,8 +10,8 @@
 //!
 //! Layouts (row-major): `gx: [b, t, 3h]`, `w_h: [h, 3h]` (Burn's `y = x W` layout), `b_h: [3h]`.
 
-use crate::host_gemm::{View, matmul};
-use crate::simd::{Isa, isa, simd_dispatch};
+use crate::kernels::host_gemm::{View, matmul};
+use crate::kernels::simd::{Isa, isa, simd_dispatch};
 
 pub mod input;
 
@@ -190,7 +190,7 @@ fn forward_chunk(
         if bc == 1 {
             // One sample (closed-loop inference): a vector-matrix product, which `gemm` does
             // not block well.
-            crate::simd::row_times_matrix(isa, &hs, w_h, &mut gh);
+            crate::kernels::simd::row_times_matrix(isa, &hs, w_h, &mut gh);
         } else {
             matmul(bc, g, h, &mut gh, false, hv, w);
         }
@@ -322,7 +322,7 @@ fn backward_chunk(
             rs: g,
             cs: 1,
         };
-        if crate::simd::small_gemm(
+        if crate::kernels::simd::small_gemm(
             isa,
             bc,
             h,

@@ -8,8 +8,10 @@
 //! `Δ²a_0 = Δ²a_1 = 0`). Fusion: `x_k = action_proj(f_k) + SiLU(prefix_proj(pool) [+ state_proj(s)])`,
 //! dropout 0.1 in training, a 1-layer GRU, and two sigmoid heads read at the last step.
 
+pub mod weak_targets;
+
 use crate::model::layers::{dense, sigmoid_fast};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::module::Module;
 use burn::nn::Linear;
 use burn::tensor::activation::silu;
@@ -121,7 +123,7 @@ impl Gru {
     }
 
     /// Last hidden state of `x: [b, t, d_in]` → `[b, h]` (composed tensor ops; the router runs
-    /// the fused op of [`crate::router_op`] instead on the CPU backend).
+    /// the fused op of [`crate::kernels::router_op`] instead on the CPU backend).
     pub fn last_state(&self, x: Tensor<3>) -> Tensor<2> {
         // [b, t, 3h], input projection of all steps at once
         self.last_state_composed(self.input.forward(x))
@@ -202,7 +204,7 @@ impl Router {
 
     /// `pool: [b, d_p]`, `state: [b, s]`, `features: [b, t, 23]`, optional dropout keep-mask
     /// (already scaled by `1/(1-p)`) `[b, t, hidden]`. On the CPU backend the history projection,
-    /// dropout and GRU run as one fused op ([`crate::router_op`]); elsewhere as
+    /// dropout and GRU run as one fused op ([`crate::kernels::router_op`]); elsewhere as
     /// [`forward_composed`](Self::forward_composed).
     pub fn forward(
         &self,
@@ -246,7 +248,7 @@ impl Router {
         );
         let fused = match biases {
             (Some(b_p), Some(b_i), Some(b_h)) if allow_fused => {
-                crate::router_op::fused_last_state(crate::router_op::RouterInputs {
+                crate::kernels::router_op::fused_last_state(crate::kernels::router_op::RouterInputs {
                     features: features.clone(),
                     p: self.action_proj.weight.val(),
                     b_p: b_p.val(),
@@ -319,7 +321,7 @@ mod tests {
 
     #[test]
     fn gru_matches_a_host_reference() {
-        use crate::model_io::host_vec;
+        use crate::util::model_io::host_vec;
         let dev = Device::flex();
         let mut rng = SeededRng::new(1);
         let (b, t, d, h) = (2, 4, 3, 5);
@@ -368,7 +370,7 @@ mod tests {
 
     #[test]
     fn fused_router_matches_composed_values_and_gradients() {
-        use crate::model_io::{host_vec, list_params};
+        use crate::util::model_io::{host_vec, list_params};
         let dev = Device::flex().autodiff();
         // h = 32 also runs the in-place kernel of the GRU backward (widths multiple of 32).
         for (state_input, h) in [(false, 7), (true, 7), (false, 32)] {

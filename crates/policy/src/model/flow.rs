@@ -2,7 +2,7 @@
 //! `u = ε − a`, `τ ~ Beta(1.5, 1) · 0.999 + 0.001`; inference integrates `dx = v dτ` with
 //! Euler steps from τ = 1 to 0 ([`crate::model::VlaModel::sample`]).
 
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use burn::tensor::{Device, Tensor, TensorData};
 
 /// Draws `b` flow times.

@@ -6,13 +6,13 @@
 //!
 //! The L2 term is not built into the autodiff graph: [`compute_loss`] returns the data terms and
 //! the trainer applies the L2 term through the optimizer as its exact gradient `2λB`, added before
-//! clipping ([`crate::optim::L2Penalty`]), and adds its value to the reported loss. The update is
+//! clipping ([`crate::train::optim::L2Penalty`]), and adds its value to the reported loss. The update is
 //! the same as with the term in the graph (tested), without ~250 graph nodes per step.
 
 use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 use crate::train::TrainConfig;
 use burn::tensor::activation::softplus;
 use burn::tensor::{Tensor, TensorData};
@@ -51,8 +51,8 @@ pub fn is_descriptor_factor_path(path: &str) -> bool {
 }
 
 /// The L2 term of the loss as an optimizer penalty (`None` when `reg_weight` is 0).
-pub fn descriptor_penalty(tc: &TrainConfig) -> Option<crate::optim::L2Penalty> {
-    (tc.reg_weight != 0.0).then_some(crate::optim::L2Penalty {
+pub fn descriptor_penalty(tc: &TrainConfig) -> Option<crate::train::optim::L2Penalty> {
+    (tc.reg_weight != 0.0).then_some(crate::train::optim::L2Penalty {
         weight: tc.reg_weight,
         select: is_descriptor_factor_path,
     })
@@ -134,9 +134,9 @@ pub fn compute_loss(
         ctx.route = Some(Route::new(k, d.p.clone(), d.e.clone(), reference));
     }
     let [b, h, ad] = batch.actions.dims();
-    let eps = crate::flow::noise(rng, [b, h, ad], &device);
-    let tau = crate::flow::sample_tau(rng, b);
-    let (x_tau, u) = crate::flow::interpolate(batch.actions.clone(), eps, &tau, &device);
+    let eps = crate::model::flow::noise(rng, [b, h, ad], &device);
+    let tau = crate::model::flow::sample_tau(rng, b);
+    let (x_tau, u) = crate::model::flow::interpolate(batch.actions.clone(), eps, &tau, &device);
     let tau_t = Tensor::<1>::from_data(TensorData::new(tau, [b]), &device);
     let v = model.velocity(&cache, x_tau, tau_t, &mut ctx);
     let flow = (v - u).square().mean();

@@ -4,12 +4,12 @@
 //! are folded once when the policy is loaded: `W_i (W_a f + b_a + c) + b_i =
 //! (W_a W_i) f + (c W_i + b_a W_i + b_i)` (row layout). Per chunk this leaves one small product
 //! for the per-chunk constant, 30 rows of `23 × 3h`, and the recurrence
-//! ([`crate::gru_kernel::forward`]). Equal to [`crate::router::Router::forward`] up to rounding
+//! ([`crate::kernels::gru_kernel::forward`]). Equal to [`crate::router::Router::forward`] up to rounding
 //! (tested); the exact `exp` is used for the heads.
 
-use crate::gru_kernel::{self, GruDims};
-use crate::host_gemm::{View, matmul};
-use crate::model_io::host_vec;
+use crate::kernels::gru_kernel::{self, GruDims};
+use crate::kernels::host_gemm::{View, matmul};
+use crate::util::model_io::host_vec;
 use crate::router::{HISTORY_FEATURES, Router};
 use burn::nn::Linear;
 
@@ -188,7 +188,7 @@ pub fn prefix_summary(embeddings: &[f32], valid: &[f32]) -> Vec<f32> {
 mod tests {
     use super::*;
     use crate::model::VlaModel;
-    use crate::rng::SeededRng;
+    use crate::util::rng::SeededRng;
     use burn::tensor::{Device, Tensor, TensorData};
 
     #[test]

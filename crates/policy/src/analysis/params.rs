@@ -2,7 +2,7 @@
 
 use crate::adapters::{AdapterKind, AdapterSettings};
 use crate::model::{PolicyConfig, VlaModel};
-use crate::model_io::{count_params, is_adapter_path};
+use crate::util::model_io::{count_params, is_adapter_path};
 use burn::tensor::Device;
 use serde::Serialize;
 

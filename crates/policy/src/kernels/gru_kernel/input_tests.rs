@@ -1,5 +1,5 @@
 use super::input::*;
-use crate::rng::SeededRng;
+use crate::util::rng::SeededRng;
 
 fn rand(rng: &mut SeededRng, n: usize) -> Vec<f32> {
     (0..n).map(|_| rng.uniform() * 2.0 - 1.0).collect()
