@@ -8,11 +8,11 @@ use phaselora_policy::checkpoint;
 use phaselora_policy::dataset::{
     self, EpisodeDataset, EpisodeMeta, EpisodeWriter, Observation, RgbImage, StepRecord,
 };
+use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::util::model_io::{
     MapAction, ParamFn, PathMapper, count_params, host_vec, is_adapter_path, list_params,
 };
-use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::util::rng::SeededRng;
 
 mod common;
@@ -357,9 +357,10 @@ fn policy_host_fast_path_matches_the_tensor_path() {
         let emb = model.embed_prefix(&input);
         let cache = model.encode_embedded(emb.clone(), &input, &mut AdapterCtx::plain(true));
         let mut rng = SeededRng::derived(3, "inference");
-        let (d, _) =
-            phaselora_policy::train::descriptors(&model, &cfg, &emb, &input, &mut rng, false)
-                .unwrap();
+        let (d, _) = phaselora_policy::model::descriptors::descriptors(
+            &model, &cfg, &emb, &input, &mut rng, false,
+        )
+        .unwrap();
         let (p, e) = (host_vec(d.p.clone())[0], host_vec(d.e.clone())[0]);
         assert!((chunk.p_hat.unwrap() - p).abs() < 1e-5, "{kind}: P̂");
         assert!((chunk.e_hat.unwrap() - e).abs() < 1e-5, "{kind}: Ê");

@@ -13,12 +13,12 @@
 
 use crate::adapters::{AdapterCtx, Route};
 use crate::checkpoint;
+use crate::dataset::tokenizer::Tokenizer;
 use crate::dataset::{NormStats, Observation, RgbImage, build_input};
 use crate::error::Result;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::util::rng::SeededRng;
 use crate::router::ActionHistory;
-use crate::dataset::tokenizer::Tokenizer;
+use crate::util::rng::SeededRng;
 use burn::tensor::Device;
 use std::path::Path;
 
@@ -207,7 +207,8 @@ impl Policy {
                 None => (None, None, None),
             },
         };
-        let noise = crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
+        let noise =
+            crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
             noise,
@@ -260,8 +261,14 @@ impl Policy {
             );
             return Some(hr.descriptors(&pool, state, &crate::router::history_features(history)));
         }
-        let (d, _) =
-            crate::train::descriptors(&self.model, &self.cfg, emb, input, &mut self.rng, false)?;
+        let (d, _) = crate::model::descriptors::descriptors(
+            &self.model,
+            &self.cfg,
+            emb,
+            input,
+            &mut self.rng,
+            false,
+        )?;
         let p = crate::util::model_io::host_vec(d.p).first().copied()?;
         let e = crate::util::model_io::host_vec(d.e).first().copied()?;
         Some((p, e))

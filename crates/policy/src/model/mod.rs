@@ -1,6 +1,7 @@
 //! The mini-VLA policy network, its configuration and flow matching.
 
 pub mod config;
+pub mod descriptors;
 pub mod flow;
 pub mod layers;
 pub mod vla;
