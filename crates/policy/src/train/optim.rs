@@ -5,15 +5,17 @@
 //! norm and `--resume` must be bitwise: the moments are kept per parameter path and saved as
 //! plain tensors. Update (PyTorch AdamW): `p ← p (1 − lr·wd) − lr · m̂ / (√v̂ + ε)`.
 //!
-//! The update is fused and runs on the host: gradients, parameters and moments of all trainable
+//! The update is fused and runs on the host (its per-parameter passes are
+//! [`crate::kernels::adamw`]): gradients, parameters and moments of all trainable
 //! tensors are laid end to end (in path order) in `f32` vectors and updated in one pass over
 //! fixed-size blocks (in parallel; the block split does not depend on the thread count, so the
 //! result is bitwise the same on any number of threads). Element by element it is the same
 //! arithmetic as a per-tensor update. On a GPU device this costs one download of the gradients and
 //! values and one upload of the new values per step.
 
+use crate::kernels::adamw::{UpdateConsts, adamw_update, l2_and_norm};
+use crate::kernels::simd::isa;
 use crate::util::model_io::{MapAction, ParamFn, PathMapper};
-use crate::kernels::simd::{Isa, isa, simd_dispatch};
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Gradients, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -178,67 +180,6 @@ impl ParamFn for WriteBack {
     }
 }
 
-/// Independent partial sums per block: a fixed summation order (so results do not depend on the
-/// thread count) that still vectorises.
-const LANES: usize = 16;
-
-/// `(Σ c θ², Σ (g + c θ)²)` of one parameter, adding the L2 gradient `c θ` (`c = 2λ`, or 0) to
-/// `g` in place.
-#[inline(always)]
-fn l2_and_norm_body(g: &mut [f32], v: &[f32], c: f32) -> (f64, f64) {
-    let (mut l2, mut sq) = ([0.0f64; LANES], [0.0f64; LANES]);
-    let done = g.len() / LANES * LANES;
-    let (gh, gt) = g.split_at_mut(done);
-    let (vh, vt) = v.split_at(done);
-    for (g, v) in gh.chunks_exact_mut(LANES).zip(vh.chunks_exact(LANES)) {
-        for (((g, &v), l), s) in g.iter_mut().zip(v).zip(&mut l2).zip(&mut sq) {
-            let wv = c * v;
-            *l += (wv * v) as f64;
-            *g += wv;
-            *s += (*g as f64) * (*g as f64);
-        }
-    }
-    for (((g, &v), l), s) in gt.iter_mut().zip(vt).zip(&mut l2).zip(&mut sq) {
-        let wv = c * v;
-        *l += (wv * v) as f64;
-        *g += wv;
-        *s += (*g as f64) * (*g as f64);
-    }
-    (l2.iter().sum(), sq.iter().sum())
-}
-
-simd_dispatch!(l2_and_norm_body, l2_and_norm_avx512, l2_and_norm_avx2, (g: &mut [f32], v: &[f32], c: f32) -> (f64, f64));
-
-/// Per-step constants of the AdamW update.
-struct UpdateConsts {
-    clip: f32,
-    b1: f32,
-    b2: f32,
-    /// `1 / (1 − β1^t)`.
-    inv_c1: f32,
-    /// `1 / (1 − β2^t)`.
-    inv_c2: f32,
-    eps: f32,
-    lr: f32,
-    /// `1 − lr · wd`.
-    decay: f32,
-}
-
-/// `m ← β1 m + (1 − β1) g`, `v ← β2 v + (1 − β2) g²`,
-/// `x ← x (1 − lr wd) − lr m̂ / (√v̂ + ε)` over one parameter (`g` scaled by `clip` first).
-#[inline(always)]
-fn adamw_body(x: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: &UpdateConsts) {
-    for (((x, &g), m), v) in x.iter_mut().zip(g).zip(m).zip(v) {
-        let g = g * k.clip;
-        *m = *m * k.b1 + g * (1.0 - k.b1);
-        *v = *v * k.b2 + (g * g) * (1.0 - k.b2);
-        let upd = (*m * k.inv_c1) / ((*v * k.inv_c2).sqrt() + k.eps) * k.lr;
-        *x = *x * k.decay - upd;
-    }
-}
-
-simd_dispatch!(adamw_body, adamw_avx512, adamw_avx2, (x: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: &UpdateConsts));
-
 /// Host copy of a flattened tensor (one copy out of the backend).
 fn host(t: &Tensor<1>) -> Vec<f32> {
     // Converted to f32 first, so only a failed storage read can fail, as in `host_vec`.
@@ -346,14 +287,7 @@ impl AdamW {
         // per parameter in f64, summed in path order.
         let parts: Vec<(f64, f64)> = params
             .par_iter_mut()
-            .map(|(g, v, c)| match isa {
-                // SAFETY: the CPU has the feature (checked by `isa()`).
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx512 => unsafe { l2_and_norm_avx512(g, v, *c) },
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { l2_and_norm_avx2(g, v, *c) },
-                Isa::Base => l2_and_norm_body(g, v, *c),
-            })
+            .map(|(g, v, c)| l2_and_norm(isa, g, v, *c))
             .collect();
         let l2_value = (0.5 * parts.iter().map(|p| p.0).sum::<f64>()) as f32;
         let norm = parts.iter().map(|p| p.1).sum::<f64>().sqrt() as f32;
@@ -381,14 +315,7 @@ impl AdamW {
             .par_iter_mut()
             .zip(split_mut(&mut mo, &lens))
             .zip(split_mut(&mut vo, &lens))
-            .for_each(|(((g, x, _), m), v)| match isa {
-                // SAFETY: as above.
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx512 => unsafe { adamw_avx512(x, g, m, v, &k) },
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { adamw_avx2(x, g, m, v, &k) },
-                Isa::Base => adamw_body(x, g, m, v, &k),
-            });
+            .for_each(|(((g, x, _), m), v)| adamw_update(isa, x, g, m, v, &k));
         let pieces: BTreeMap<String, Tensor<1>> = layout
             .iter()
             .zip(params)
