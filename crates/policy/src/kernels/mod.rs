@@ -4,13 +4,18 @@
 //!   backend-extension op with a hand-written backward) over [`phaselora_kernel`];
 //! - [`router_op`] (the router's history projection, conditioning, dropout, GRU input projection
 //!   and recurrence as one op) over [`gru_kernel`];
+//! - `adamw`: the per-parameter host passes (L2 gradient + norm, update) behind
+//!   [`crate::train::optim::AdamW`];
 //! - host helpers: `host_gemm` (matrix products through the `gemm` crate), `simd` (AVX-512 /
 //!   AVX2 / baseline dispatch), `flex_io` (host copies of flex tensors).
 //!
 //! On other devices (`cuda`, `wgpu`) the ops return `None` and the callers run the composed Burn
 //! ops, which are the reference the kernels are tested against. Nothing here depends on the
-//! model, adapters or router types.
+//! model, adapters or router types. [`with_composed_ops`] runs the composed path on the CPU too,
+//! so that the path the GPUs take is tested against the fused one (whole model, forward and
+//! backward).
 
+pub(crate) mod adamw;
 pub(crate) mod flex_io;
 pub mod gru_kernel;
 pub(crate) mod host_gemm;
@@ -18,3 +23,41 @@ pub mod phaselora_kernel;
 pub mod phaselora_op;
 pub mod router_op;
 pub(crate) mod simd;
+
+use burn::tensor::Device;
+use std::cell::Cell;
+
+thread_local! {
+    static COMPOSED_ONLY: Cell<bool> = const { Cell::new(false) };
+    static FUSED_CALLS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// How many fused ops this thread has recorded so far (lets tests check which path ran).
+pub fn fused_op_calls() -> u64 {
+    FUSED_CALLS.with(|c| c.get())
+}
+
+/// Runs `f` with the fused ops switched off on this thread: every op then records the composed
+/// Burn ops, as on `cuda` / `wgpu`. Used by the tests that compare both paths on the CPU; the
+/// previous setting is restored afterwards, also when `f` panics.
+pub fn with_composed_ops<R>(f: impl FnOnce() -> R) -> R {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            COMPOSED_ONLY.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(COMPOSED_ONLY.with(|c| c.replace(true)));
+    f()
+}
+
+/// Whether the fused ops run for tensors on `device`: the flex backend, unless
+/// [`with_composed_ops`] is active on this thread.
+/// Counts a fused call when it returns `true`.
+pub(crate) fn fused_enabled(device: &Device) -> bool {
+    let on = crate::util::device::is_flex(device) && !COMPOSED_ONLY.with(|c| c.get());
+    if on {
+        FUSED_CALLS.with(|c| c.set(c.get() + 1));
+    }
+    on
+}

@@ -7,7 +7,6 @@
 //! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
 //! adapter runs the composed ops.
 
-use crate::util::device::is_flex;
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -230,7 +229,7 @@ pub fn fused_delta(
     factors: [Option<Tensor<2>>; 4],
 ) -> Option<Tensor<3>> {
     let device = x.device();
-    if !is_flex(&device) {
+    if !super::fused_enabled(&device) {
         return None;
     }
     let d_out = factors.iter().flatten().next()?.dims()[1];

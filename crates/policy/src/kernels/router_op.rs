@@ -7,7 +7,6 @@
 //! It is a Burn backend extension implemented for `Flex` and `Autodiff<Flex>`; on other devices
 //! (`cuda`, `wgpu`) [`fused_last_state`] returns `None` and the caller runs the composed ops.
 
-use crate::util::device::is_flex;
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::gru_kernel::input::{self, InputDims, InputParams, InputTape};
 use crate::kernels::gru_kernel::{self, GruDims, GruTape};
@@ -294,7 +293,7 @@ pub struct RouterInputs {
 /// implemented for.
 pub fn fused_last_state(r: RouterInputs) -> Option<Tensor<2>> {
     let device = r.features.device();
-    if !is_flex(&device) {
+    if !super::fused_enabled(&device) {
         return None;
     }
     let mask = r
