@@ -10,6 +10,7 @@ use phaselora_policy::dataset::{
 };
 use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
+use phaselora_policy::router::ActionHistory;
 use phaselora_policy::util::model_io::{
     MapAction, ParamFn, PathMapper, count_params, host_vec, is_adapter_path, list_params,
 };
@@ -377,4 +378,49 @@ fn policy_host_fast_path_matches_the_tensor_path() {
             .fold(0.0f32, f32::max);
         assert!(diff < 1e-3, "{kind}: chunk differs by {diff}");
     }
+}
+
+/// The training set's offline history equals what a closed loop replanning every
+/// `execute_steps` = 10 steps of an H = 50 chunk pushes into the policy's online history.
+#[test]
+fn dataset_history_matches_the_online_history_at_h50_with_10_executed() {
+    let (_d, set) = synth("hist50", 2, 120);
+    let cfg = tiny(&set).with_horizon(50).with_execute_steps(10);
+    cfg.check().unwrap();
+    let sig = set.dataset.read_signals(1).unwrap();
+    let acts: Vec<[f32; 7]> = sig
+        .actions
+        .iter()
+        .map(|a| {
+            let mut a = *a;
+            set.norm.action.normalise(&mut a);
+            a
+        })
+        .collect();
+    let mut online = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
+    for t in (0..acts.len()).step_by(cfg.execute_steps) {
+        assert_eq!(set.history(&cfg, 1, t), online.window(), "t = {t}");
+        let end = (t + cfg.execute_steps).min(acts.len());
+        online.push_executed(&acts[t..end]);
+    }
+    // The policy executes and records `execute_steps`, not `router_chunk_prefix`.
+    let dev = Device::flex();
+    let model = VlaModel::new(&cfg, 0, &dev);
+    let policy = Policy::from_parts(
+        cfg.clone(),
+        model,
+        set.norm.clone(),
+        set.tokenizer.clone(),
+        &dev,
+    );
+    assert_eq!(policy.execute_steps, 10);
+    // Invalid combinations are refused.
+    assert!(
+        tiny(&set)
+            .with_horizon(50)
+            .with_execute_steps(60)
+            .check()
+            .is_err()
+    );
+    assert!(tiny(&set).with_execute_steps(3).check().is_err()); // keeps 5 of 3 executed
 }

@@ -226,6 +226,18 @@ impl TrainingSet {
         })
     }
 
+    /// The offline router history of step `t` of episode `ep` (normalised actions), as the online
+    /// history would hold it when replanning every `cfg.execute_steps` steps.
+    pub fn history(&self, cfg: &PolicyConfig, ep: usize, t: usize) -> Vec<[f32; 7]> {
+        offline_history(
+            &self.prepared[ep].actions_n,
+            t,
+            cfg.router_history_chunks,
+            cfg.router_chunk_prefix,
+            cfg.execute_steps,
+        )
+    }
+
     /// Builds the batch of samples `idx` (`(episode, step)` pairs).
     pub fn batch(
         &self,
@@ -245,7 +257,7 @@ impl TrainingSet {
                 pr.states_n[t].clone(),
                 self.dataset.episodes[ep].header.meta.instruction.clone(),
             ));
-            hists.push(offline_history(&pr.actions_n, t, cfg.history_len()));
+            hists.push(self.history(cfg, ep, t));
             for k in 0..cfg.horizon {
                 acts.extend_from_slice(&pr.actions_n[(t + k).min(pr.actions_n.len() - 1)]);
             }

@@ -45,7 +45,8 @@ pub struct Policy {
     pub tokenizer: Tokenizer,
     /// Online action history (normalised executed actions).
     pub history: ActionHistory,
-    /// Steps of each chunk that are executed and pushed into the history (5).
+    /// Steps of each chunk that the loop executes (`cfg.execute_steps`, 5 on LIBERO); the first
+    /// `cfg.router_chunk_prefix` of them are pushed into the history.
     pub execute_steps: usize,
     /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
     /// construction: build a new policy, not just a new `model`, after changing weights).
@@ -86,7 +87,7 @@ impl Policy {
             .as_ref()
             .map(crate::inference::host_router::HostRouter::new);
         let history = ActionHistory::new(cfg.router_history_chunks, cfg.router_chunk_prefix);
-        let execute_steps = cfg.router_chunk_prefix;
+        let execute_steps = cfg.execute_steps;
         Self {
             cfg,
             model,
@@ -108,7 +109,8 @@ impl Policy {
     }
 
     /// Predicts an action chunk (10 Euler steps) and pushes the first `execute_steps` predicted
-    /// (normalised) actions into the online history, as the closed loop executes them.
+    /// (normalised) actions into the online history (which keeps the first
+    /// `router_chunk_prefix`), as the closed loop executes them.
     pub fn infer(&mut self, obs: &Observation) -> Result<ActionChunk> {
         let window = self.history.window();
         let (chunk, normalised) = self.infer_with_history(obs, &window)?;

@@ -60,9 +60,14 @@ pub struct PolicyConfig {
     /// Past chunks in the router history (paper 6).
     #[config(default = 6)]
     pub router_history_chunks: usize,
-    /// Executed steps kept per past chunk (paper 5).
+    /// Executed steps kept per past chunk in the router history (paper 5).
     #[config(default = 5)]
     pub router_chunk_prefix: usize,
+    /// Steps of each predicted chunk that the closed loop executes before replanning (paper:
+    /// LIBERO 5 of H = 10; real-world 10 of H = 50). The router history keeps the first
+    /// `router_chunk_prefix` of them per chunk, so chunk starts are `execute_steps` apart.
+    #[config(default = 5)]
+    pub execute_steps: usize,
     /// Router input dropout in training (0.1).
     #[config(default = 0.1)]
     pub router_dropout: f32,
@@ -142,6 +147,24 @@ impl PolicyConfig {
             if v == 0 {
                 return Err(PolicyError::config(f, "must be positive"));
             }
+        }
+        if self.execute_steps == 0 || self.execute_steps > self.horizon {
+            return Err(PolicyError::config(
+                "execute_steps",
+                format!(
+                    "must be in 1..={} (the horizon), got {}",
+                    self.horizon, self.execute_steps
+                ),
+            ));
+        }
+        if self.router_chunk_prefix == 0 || self.router_chunk_prefix > self.execute_steps {
+            return Err(PolicyError::config(
+                "router_chunk_prefix",
+                format!(
+                    "the history keeps executed steps only: must be in 1..={} (execute_steps), got {}",
+                    self.execute_steps, self.router_chunk_prefix
+                ),
+            ));
         }
         if let Some(a) = &self.adapter
             && (a.vlm_rank == 0 || a.expert_rank == 0)

@@ -2,7 +2,8 @@
 //!
 //! Inputs: the masked mean of the prefix *embeddings* (pre-transformer, as in the public code),
 //! optionally the normalised state (public code, behind `router_state_input`), and a 30-step
-//! history (6 past chunks × first 5 executed actions) of normalised actions with 23 features per
+//! history (6 past chunks × first 5 executed actions; chunks start `execute_steps` apart) of
+//! normalised actions with 23 features per
 //! step: action (7), first difference (7), second difference (7), gripper (1), |gripper change| (1).
 //! Differences run across chunk boundaries; rows before the first step are 0 (`Δa_0 = 0`,
 //! `Δ²a_0 = Δ²a_1 = 0`). Fusion: `x_k = action_proj(f_k) + SiLU(prefix_proj(pool) [+ state_proj(s)])`,
@@ -47,13 +48,35 @@ pub fn history_features(history: &[[f32; 7]]) -> Vec<f32> {
     out
 }
 
-/// Offline history for training: the `len` dataset actions before step `t`, left-padded with
-/// zeros (never the target chunk).
-pub fn offline_history(actions_normalised: &[[f32; 7]], t: usize, len: usize) -> Vec<[f32; 7]> {
-    let mut h = vec![[0.0f32; 7]; len];
-    let start = t.saturating_sub(len);
-    let past = &actions_normalised[start..t];
-    h[len - past.len()..].copy_from_slice(past);
+/// Offline history for training at dataset step `t`: what the online [`ActionHistory`] holds when
+/// a chunk is predicted at `t`. Chunks start `executed` steps apart (`t − executed`,
+/// `t − 2·executed`, …), and of each of the last `chunks` chunks the first `kept` executed
+/// dataset actions are taken; steps before the episode start are zeros (left padding). Never
+/// reads the target chunk (`≥ t`). With `executed == kept` this is the `chunks · kept` actions
+/// just before `t`.
+pub fn offline_history(
+    actions_normalised: &[[f32; 7]],
+    t: usize,
+    chunks: usize,
+    kept: usize,
+    executed: usize,
+) -> Vec<[f32; 7]> {
+    assert!(
+        kept <= executed,
+        "offline_history: kept steps must have been executed"
+    );
+    let mut h = vec![[0.0f32; 7]; chunks * kept];
+    for c in 0..chunks {
+        // Slot c holds the chunk that started (chunks − c) replans before t.
+        let back = (chunks - c) * executed;
+        for j in 0..kept {
+            if let Some(i) = (t + j).checked_sub(back)
+                && i < t
+            {
+                h[c * kept + j] = actions_normalised[i];
+            }
+        }
+    }
     h
 }
 
@@ -306,7 +329,7 @@ mod tests {
         );
 
         let acts: Vec<[f32; 7]> = (0..8).map(|i| [i as f32; 7]).collect();
-        let off = offline_history(&acts, 3, 5);
+        let off = offline_history(&acts, 3, 1, 5, 5);
         assert_eq!(off[0], [0.0; 7]);
         assert_eq!(off[2], [0.0; 7]);
         assert_eq!(off[4], [2.0; 7]);
@@ -319,6 +342,34 @@ mod tests {
         assert_eq!(on.window(), vec![[4.0; 7], [5.0; 7], [6.0; 7], [7.0; 7]]);
         on.reset();
         assert_eq!(on.window(), vec![[0.0; 7]; 4]);
+    }
+
+    /// The real-world setting of the paper (H = 50, 10 executed per chunk, 5 kept): the offline
+    /// history at every replanning step equals the online one fed with the executed actions, and
+    /// differs from the `30 actions before t` window that is only right when executed == kept.
+    #[test]
+    fn offline_history_equals_online_when_executed_differs_from_kept() {
+        let (chunks, kept, executed, horizon) = (6, 5, 10, 50);
+        let acts: Vec<[f32; 7]> = (0..230)
+            .map(|i| std::array::from_fn(|k| (i * 7 + k) as f32 * 0.01 + 1.0))
+            .collect();
+        let mut online = ActionHistory::new(chunks, kept);
+        let mut differs = 0;
+        for t in (0..acts.len() - horizon).step_by(executed) {
+            let off = offline_history(&acts, t, chunks, kept, executed);
+            assert_eq!(off, online.window(), "t = {t}");
+            if off != offline_history(&acts, t, 1, chunks * kept, chunks * kept) {
+                differs += 1;
+            }
+            // The loop executes the first `executed` steps of the chunk predicted at t.
+            online.push_executed(&acts[t..t + executed]);
+        }
+        assert!(differs > 10, "the contiguous window should differ here");
+        // At t = 70 the slots hold steps 10..15, 20..25, …, 60..65.
+        let off = offline_history(&acts, 70, chunks, kept, executed);
+        assert_eq!(off[0], acts[10]);
+        assert_eq!(off[4], acts[14]);
+        assert_eq!(off[29], acts[64]);
     }
 
     #[test]
