@@ -5,6 +5,7 @@ use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{Adapter, AdapterKind, AdapterSettings};
 use phaselora_policy::checkpoint;
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{
     self, EpisodeDataset, EpisodeMeta, EpisodeWriter, Observation, RgbImage, StepRecord,
 };
@@ -423,4 +424,47 @@ fn dataset_history_matches_the_online_history_at_h50_with_10_executed() {
             .is_err()
     );
     assert!(tiny(&set).with_execute_steps(3).check().is_err()); // keeps 5 of 3 executed
+}
+
+/// A fine-tuning set whose instruction is longer than the base tokenizer's `max_len` is refused
+/// (naming the episode and the instruction) instead of being truncated; a dataset tokenizer is
+/// sized from its longest instruction.
+#[test]
+fn long_instructions_are_never_truncated() {
+    let dir = tmpdir("longtext");
+    let long = "put the black bowl at the front of the table on the top of the wooden cabinet";
+    let meta = EpisodeMeta {
+        instruction: long.into(),
+        task_id: "t/0".into(),
+        suite: "t".into(),
+    };
+    let mut w = EpisodeWriter::create(&dir, meta).unwrap();
+    for _ in 0..4 {
+        w.push_step(StepRecord {
+            images: vec![],
+            state: vec![0.0; 3],
+            action: [0.1; 7],
+            gripper: 0.0,
+        })
+        .unwrap();
+    }
+    w.finish(true).unwrap();
+    let ds = EpisodeDataset::open(&dir).unwrap();
+    let tok = Tokenizer::for_dataset(&ds);
+    assert_eq!(tok.max_len, 18);
+    assert_eq!(
+        tok.encode(long).unwrap().1.iter().filter(|&&m| m).count(),
+        18
+    );
+    let norm = phaselora_policy::dataset::TrainingSet::compute_stats(&ds).unwrap();
+    let short = Tokenizer::build([long].into_iter(), 100, 8, 12);
+    let err =
+        match phaselora_policy::dataset::TrainingSet::new(ds, norm, short, &Default::default()) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("a too-long instruction was accepted"),
+        };
+    assert!(
+        err.contains("ep_000000") && err.contains("18 tokens") && err.contains(long),
+        "{err}"
+    );
 }

@@ -84,7 +84,7 @@ pub fn build_input(
                 }
             }
         }
-        let (ids, mask) = tok.encode(text);
+        let (ids, mask) = tok.encode(text)?;
         tokens.extend(ids.iter().map(|&t| t as i64));
         valid.extend(mask.iter().map(|&m| m as u8 as f32));
         if st.len() != cfg.state_dim {
@@ -165,6 +165,10 @@ impl TrainingSet {
         let mut prepared = Vec::new();
         let mut index = Vec::new();
         for ep in 0..dataset.episodes.len() {
+            let info = &dataset.episodes[ep];
+            tokenizer
+                .check_fits(&info.header.meta.instruction)
+                .map_err(|e| PolicyError::dataset(info.dir.join("episode.json"), e.to_string()))?;
             let sig = dataset.read_signals(ep)?;
             let wt = weak_targets(&sig.actions, &sig.gripper, weak);
             let actions_n = sig
