@@ -468,3 +468,45 @@ fn long_instructions_are_never_truncated() {
         "{err}"
     );
 }
+
+/// DoRA, LoRA-MoE and LoRA-SP replace LoRA on the prefix side too (paper: every PEFT method on
+/// the same modules); the PhaseLoRA family, the scalar gate and (high-rank) LoRA keep plain LoRA
+/// there; `baseline_on_prefix = false` gives plain LoRA on the prefix for every method.
+#[test]
+fn baselines_replace_lora_on_both_sides() {
+    let (_d, set) = synth("bothsides", 2, 10);
+    let dev = Device::flex();
+    let variant = |a: &Option<Adapter>| match a {
+        Some(Adapter::Lora(_)) => "lora",
+        Some(Adapter::Dora(_)) => "dora",
+        Some(Adapter::Moe(_)) => "lora_moe",
+        Some(Adapter::Sp(_)) => "lora_sp",
+        Some(Adapter::PhaseLora(_)) => "phaselora",
+        Some(Adapter::ScalarGate(_)) => "scalar_gate",
+        None => "none",
+    };
+    for kind in AdapterKind::ALL {
+        for on_prefix in [true, false] {
+            let mut cfg = with_adapter(&tiny(&set), kind);
+            cfg.adapter.as_mut().unwrap().baseline_on_prefix = on_prefix;
+            let m = VlaModel::new(&cfg, 0, &dev).attach_adapters(&cfg, 0, &dev);
+            let want = match kind {
+                AdapterKind::Dora | AdapterKind::LoraMoe | AdapterKind::LoraSp if on_prefix => {
+                    kind.name()
+                }
+                _ => "lora",
+            };
+            for l in &m.prefix_layers {
+                for p in l.proj.all() {
+                    assert_eq!(
+                        variant(&p.adapter),
+                        want,
+                        "{kind} prefix (on_prefix {on_prefix})"
+                    );
+                }
+            }
+        }
+    }
+    // The default is the paper's.
+    assert!(AdapterSettings::new(AdapterKind::Dora, 8, 16).baseline_on_prefix);
+}

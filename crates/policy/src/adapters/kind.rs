@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Adapter method of the action expert (the prefix side always gets plain LoRA).
+/// Adapter method of the action expert. The prefix side gets plain LoRA for the PhaseLoRA family,
+/// LoRA and high-rank LoRA, and the same method for the DoRA / LoRA-MoE / LoRA-SP baselines
+/// (see [`AdapterKind::prefix_kind`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AdapterKind {
@@ -105,6 +107,27 @@ impl AdapterKind {
                 | AdapterKind::LoraMoe
                 | AdapterKind::LoraSp
         )
+    }
+
+    /// Whether this is a baseline that replaces LoRA on both sides when
+    /// `baseline_on_prefix` is set (DoRA, LoRA-MoE, LoRA-SP; paper App. "Baseline fairness":
+    /// every PEFT method is applied to the same modules).
+    pub fn is_structured_baseline(self) -> bool {
+        matches!(
+            self,
+            AdapterKind::Dora | AdapterKind::LoraMoe | AdapterKind::LoraSp
+        )
+    }
+
+    /// The prefix-side (VLM) method: the baseline itself for DoRA / LoRA-MoE / LoRA-SP when
+    /// `baseline_on_prefix`, plain LoRA otherwise (PhaseLoRA-family methods keep plain LoRA on the
+    /// prefix, as the paper's VLM-side LoRA "remains standard and time-invariant").
+    pub fn prefix_kind(self, baseline_on_prefix: bool) -> AdapterKind {
+        if baseline_on_prefix && self.is_structured_baseline() {
+            self
+        } else {
+            AdapterKind::Lora
+        }
     }
 
     /// Which of `(B_P, B_E, B_PE)` exist, for the PhaseLoRA family with paper-style ablations.

@@ -1,7 +1,8 @@
 //! Adapters wrapping the frozen linear projections of both transformers.
 //!
-//! The prefix (VLM) side always gets plain LoRA; the action expert gets the method chosen by
-//! [`AdapterKind`]. Every adapter follows Burn's row layout (`y = x W`, `W: [d_in, d_out]`).
+//! The action expert gets the method chosen by [`AdapterKind`]. The prefix (VLM) side gets plain
+//! LoRA, except for the DoRA / LoRA-MoE / LoRA-SP baselines, which replace LoRA on both sides
+//! when [`AdapterSettings::baseline_on_prefix`] is set (the default, as in the paper). Every adapter follows Burn's row layout (`y = x W`, `W: [d_in, d_out]`).
 
 pub mod dora;
 pub mod kind;
@@ -128,6 +129,11 @@ pub struct AdapterSettings {
     /// Use the public code's ablation route modes (`(p,1,p)`, `(1,e,e)`, `(p,e,1)`) instead of
     /// dropping the unused terms.
     pub reference_route_modes: bool,
+    /// DoRA / LoRA-MoE / LoRA-SP replace LoRA on the prefix side too (paper's baseline-fairness
+    /// setting; default). Off: the prefix gets plain LoRA for every method (this crate's earlier
+    /// behaviour; also what checkpoints without the field load as).
+    #[serde(default)]
+    pub baseline_on_prefix: bool,
 }
 
 impl AdapterSettings {
@@ -143,6 +149,7 @@ impl AdapterSettings {
             sp_hidden: 32,
             sp_energy: 0.9,
             reference_route_modes: false,
+            baseline_on_prefix: true,
         }
     }
 }
@@ -217,74 +224,66 @@ impl AdaptedLinear {
     ) {
         let [d_in, d_out] = self.dims();
         let alpha_of = |r: usize| s.alpha_over_rank * r as f32;
-        let adapter = match (side, s.kind) {
-            (Side::Prefix, _) | (Side::Expert, AdapterKind::Lora | AdapterKind::HighrankLora) => {
-                let r = if side == Side::Prefix {
-                    ranks.vlm
-                } else {
-                    ranks.expert
-                };
-                Adapter::Lora(lora::LoraAdapter::new(
-                    d_in,
-                    d_out,
+        let (method, r) = match side {
+            Side::Prefix => (s.kind.prefix_kind(s.baseline_on_prefix), ranks.vlm),
+            Side::Expert => (s.kind, ranks.expert),
+        };
+        let adapter =
+            match method {
+                AdapterKind::Lora | AdapterKind::HighrankLora => Adapter::Lora(
+                    lora::LoraAdapter::new(d_in, d_out, r, alpha_of(r), s.init_std, rng, device),
+                ),
+                AdapterKind::ScalarGate => {
+                    Adapter::ScalarGate(scalar_gate::ScalarGateAdapter::new(
+                        d_in,
+                        d_out,
+                        r,
+                        alpha_of(r),
+                        s.init_std,
+                        rng,
+                        device,
+                    ))
+                }
+                AdapterKind::Dora => Adapter::Dora(dora::DoraAdapter::new(
+                    self.weight.val(),
                     r,
                     alpha_of(r),
                     s.init_std,
                     rng,
                     device,
-                ))
-            }
-            (Side::Expert, AdapterKind::ScalarGate) => {
-                Adapter::ScalarGate(scalar_gate::ScalarGateAdapter::new(
+                )),
+                AdapterKind::LoraMoe => Adapter::Moe(moe::MoeAdapter::new(
                     d_in,
                     d_out,
-                    ranks.expert,
-                    alpha_of(ranks.expert),
+                    s.moe_experts,
+                    r,
+                    alpha_of(r),
                     s.init_std,
                     rng,
                     device,
-                ))
-            }
-            (Side::Expert, AdapterKind::Dora) => Adapter::Dora(dora::DoraAdapter::new(
-                self.weight.val(),
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, AdapterKind::LoraMoe) => Adapter::Moe(moe::MoeAdapter::new(
-                d_in,
-                d_out,
-                s.moe_experts,
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, AdapterKind::LoraSp) => Adapter::Sp(lora_sp::SpAdapter::new(
-                d_in,
-                d_out,
-                ranks.expert,
-                s.sp_hidden,
-                alpha_of(ranks.expert),
-                s.sp_energy,
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, k) => Adapter::PhaseLora(phaselora::PhaseLoraAdapter::new(
-                d_in,
-                d_out,
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                k.phase_terms(s.reference_route_modes),
-                rng,
-                device,
-            )),
-        };
+                )),
+                AdapterKind::LoraSp => Adapter::Sp(lora_sp::SpAdapter::new(
+                    d_in,
+                    d_out,
+                    r,
+                    s.sp_hidden,
+                    alpha_of(r),
+                    s.sp_energy,
+                    s.init_std,
+                    rng,
+                    device,
+                )),
+                k => Adapter::PhaseLora(phaselora::PhaseLoraAdapter::new(
+                    d_in,
+                    d_out,
+                    r,
+                    alpha_of(r),
+                    s.init_std,
+                    k.phase_terms(s.reference_route_modes),
+                    rng,
+                    device,
+                )),
+            };
         self.adapter = Some(adapter);
     }
 

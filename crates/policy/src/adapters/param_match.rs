@@ -7,8 +7,8 @@ use super::{
     scalar_gate::ScalarGateAdapter,
 };
 
-/// Adapter parameters of one expert-side layer for `kind` at `rank`.
-pub fn expert_layer_count(
+/// Adapter parameters of one layer with method `kind` at `rank`.
+pub fn layer_count(
     kind: AdapterKind,
     s: &AdapterSettings,
     d_in: usize,
@@ -25,7 +25,8 @@ pub fn expert_layer_count(
     }
 }
 
-/// Total trainable parameters of a fine-tuned model: prefix LoRA + expert adapters + router.
+/// Total trainable parameters of a fine-tuned model: prefix adapters (plain LoRA, or the baseline
+/// itself, see [`AdapterKind::prefix_kind`]) + expert adapters + router.
 pub fn trainable_count(
     kind: AdapterKind,
     s: &AdapterSettings,
@@ -34,13 +35,14 @@ pub fn trainable_count(
     expert: &[(usize, usize)],
     router_params: usize,
 ) -> usize {
+    let pk = kind.prefix_kind(s.baseline_on_prefix);
     let p: usize = prefix
         .iter()
-        .map(|&(i, o)| LoraAdapter::count(i, o, ranks.vlm))
+        .map(|&(i, o)| layer_count(pk, s, i, o, ranks.vlm))
         .sum();
     let e: usize = expert
         .iter()
-        .map(|&(i, o)| expert_layer_count(kind, s, i, o, ranks.expert))
+        .map(|&(i, o)| layer_count(kind, s, i, o, ranks.expert))
         .sum();
     p + e + if kind.has_router() { router_params } else { 0 }
 }
@@ -71,7 +73,10 @@ pub fn resolve_ranks(
         expert,
         router_params,
     ) as f64;
-    let eff = |er: usize| if s.kind == AdapterKind::LoraMoe { er * s.moe_experts } else { er } as f64;
+    // Effective ranks (LoRA-MoE: all experts together) for the uniform-scaling criterion.
+    let moe = |k: AdapterKind, r: usize| if k == AdapterKind::LoraMoe { r * s.moe_experts } else { r } as f64;
+    let eff = |er: usize| moe(s.kind, er);
+    let eff_vlm = |vr: usize| moe(s.kind.prefix_kind(s.baseline_on_prefix), vr);
     let mut best_close: Option<(f64, f64, ResolvedRanks)> = None;
     let mut best_any = (f64::MAX, base);
     for vlm in 1..=8 * s.vlm_rank.max(1) {
@@ -85,7 +90,7 @@ pub fn resolve_ranks(
                 best_any = (rel, r);
             }
             if rel <= 0.01 {
-                let skew = ((vlm as f64 / s.vlm_rank as f64).ln()
+                let skew = ((eff_vlm(vlm) / s.vlm_rank as f64).ln()
                     - (eff(er) / s.expert_rank as f64).ln())
                 .abs();
                 if best_close.is_none_or(|(bs, brel, _)| {

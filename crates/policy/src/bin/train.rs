@@ -89,6 +89,10 @@ enum Cmd {
         /// Feed the state to the router (public code).
         #[arg(long)]
         router_state_input: bool,
+        /// Give the prefix (VLM) side plain LoRA for every method. By default DoRA, LoRA-MoE and
+        /// LoRA-SP replace LoRA on both sides, as in the paper's baseline-fairness setting.
+        #[arg(long)]
+        lora_only_prefix: bool,
     },
     /// Print trainable parameter counts and % for every method (JSON on the last line).
     Params {
@@ -295,6 +299,7 @@ fn main() -> Result<()> {
             expert_rank,
             reference_route_modes,
             router_state_input,
+            lora_only_prefix,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -311,6 +316,7 @@ fn main() -> Result<()> {
             let mut cfg = meta.policy.clone();
             let mut s = AdapterSettings::new(kind, vlm_rank, expert_rank);
             s.reference_route_modes = reference_route_modes;
+            s.baseline_on_prefix = !lora_only_prefix;
             cfg.adapter = Some(s);
             cfg.router_state_input = router_state_input;
             let set = open_set(&args.data, None, tok)?;
