@@ -10,7 +10,7 @@ use phaselora_policy::dataset::Observation;
 use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::model::VlaModel;
 use phaselora_policy::train::optim::collect_grads;
-use phaselora_policy::train::{Trainer, compute_loss};
+use phaselora_policy::train::{TrainConfig, Trainer, compute_loss};
 use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
 use phaselora_policy::util::rng::SeededRng;
 
@@ -309,4 +309,63 @@ fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
         max_diff < 1e-6,
         "optimizer L2 differs from the in-graph term by {max_diff} (effect {max_effect})"
     );
+}
+
+/// `flow_norm`: `padded32` weighs the flow term by 7/32 (the public code's mean over 32 padded
+/// dims), `action_dims` by 1; the reported flow metric is the 7-dim mean either way.
+/// `supervise_both_descriptors`: P-only keeps the E loss in the total by default, drops it when off.
+#[test]
+fn flow_normalisation_and_ablation_supervision_switches() {
+    use phaselora_policy::train::FlowNorm;
+    let (_d, set) = synth("flownorm", 3, 12);
+    let dev = Device::flex().autodiff();
+    let idx: Vec<(usize, usize)> = (0..6).map(|i| set.index[i * 5]).collect();
+    let scalar = |t: burn::tensor::Tensor<1>| host_vec(t)[0];
+    for kind in [
+        AdapterKind::Phaselora,
+        AdapterKind::POnly,
+        AdapterKind::EOnly,
+    ] {
+        let cfg = with_adapter(&tiny(&set), kind);
+        let model = VlaModel::new(&tiny(&set), 1, &dev).attach_adapters(&cfg, 3, &dev);
+        let batch = set.batch(&cfg, &idx, None, &dev).unwrap();
+        let parts = |norm: FlowNorm, both: bool| {
+            let mut t = tc(1, 1e-3);
+            t.flow_norm = norm;
+            t.supervise_both_descriptors = both;
+            let p = compute_loss(&model, &cfg, &t, &batch, &mut SeededRng::new(2));
+            let (tot, flow) = (scalar(p.total), scalar(p.flow));
+            (tot, flow, scalar(p.p.unwrap()), scalar(p.e.unwrap()))
+        };
+        assert_eq!(TrainConfig::default().flow_norm, FlowNorm::Padded32);
+        assert!(TrainConfig::default().supervise_both_descriptors);
+        let (t32, f32_, p, e) = parts(FlowNorm::Padded32, true);
+        let (t7, f7, _, _) = parts(FlowNorm::ActionDims, true);
+        assert_eq!(
+            f32_, f7,
+            "{kind}: the flow metric must not depend on the normalisation"
+        );
+        let sup = 0.5 * p + 0.2 * e;
+        assert!(
+            (t32 - (7.0 / 32.0 * f7 + sup)).abs() < 1e-5,
+            "{kind}: {t32}"
+        );
+        assert!((t7 - (f7 + sup)).abs() < 1e-5, "{kind}: {t7}");
+        let (t_used, ..) = parts(FlowNorm::ActionDims, false);
+        let used = match kind {
+            AdapterKind::POnly => 0.5 * p,
+            AdapterKind::EOnly => 0.2 * e,
+            _ => sup,
+        };
+        assert!((t_used - (f7 + used)).abs() < 1e-5, "{kind}: {t_used}");
+    }
+    // Runs saved before these switches existed load with the old behaviour.
+    let mut old = serde_json::to_value(TrainConfig::default()).unwrap();
+    old.as_object_mut().unwrap().remove("flow_norm");
+    old.as_object_mut()
+        .unwrap()
+        .remove("supervise_both_descriptors");
+    let old: TrainConfig = serde_json::from_value(old).unwrap();
+    assert_eq!(old.flow_norm, FlowNorm::ActionDims);
+    assert!(!old.supervise_both_descriptors);
 }

@@ -18,7 +18,7 @@ use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
-use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::train::{FlowNorm, TrainConfig, Trainer};
 use phaselora_policy::util::device::parse_device;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -146,6 +146,21 @@ struct RunArgs {
     /// Continue from `<out>/checkpoint` (bitwise-identical continuation).
     #[arg(long)]
     resume: bool,
+    /// Flow-loss normalisation: `padded32` = the public code's mean over 32 padded action dims
+    /// (the paper's loss weights assume it), `action-dims` = mean over the 7 real dims (makes the
+    /// P/E terms 32/7 times weaker relative to the flow term).
+    #[arg(long, value_enum, default_value = "padded32")]
+    flow_norm: FlowNormArg,
+    /// P-only / E-only: supervise only the descriptor the ablation uses (default: both, as in the
+    /// public code).
+    #[arg(long)]
+    drop_unused_supervision: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FlowNormArg {
+    Padded32,
+    ActionDims,
 }
 
 impl RunArgs {
@@ -157,6 +172,11 @@ impl RunArgs {
             warmup: self.warmup,
             seed: self.seed,
             augment: !self.no_augment,
+            flow_norm: match self.flow_norm {
+                FlowNormArg::Padded32 => FlowNorm::Padded32,
+                FlowNormArg::ActionDims => FlowNorm::ActionDims,
+            },
+            supervise_both_descriptors: !self.drop_unused_supervision,
             ..TrainConfig::default()
         }
     }

@@ -3,6 +3,42 @@
 use crate::train::optim::AdamWSettings;
 use serde::{Deserialize, Serialize};
 
+/// How the flow-matching MSE is normalised in the total loss.
+///
+/// The public code (and so the paper's loss weights 0.5 / 0.2) averages the squared error over
+/// `[b, H, 32]`: 7 LIBERO action dims zero-padded to π0.5's 32. This crate predicts the 7 dims
+/// only, so `Padded32` reproduces the reference's *relative weighting* as `(7/32) · mean over
+/// [b, H, 7]`, i.e. the reference's mean with the 25 padded dims contributing no error (the
+/// reference's model also regresses the noise on them; that extra term is not modelled).
+/// Against `ActionDims` it makes the P/E losses (and LoRA-SP's) 32/7 ≈ 4.6× stronger relative to
+/// the flow term. The reported `flow` metric is always the mean over the 7 dims.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowNorm {
+    /// Mean over `[b, H, 7]` (this crate's earlier behaviour).
+    ActionDims,
+    /// Sum over `[b, H, 7]` divided by `b · H · 32` (public code; the paper's weights assume it).
+    Padded32,
+}
+
+impl FlowNorm {
+    /// Factor applied to the 7-dim mean in the total loss.
+    pub fn weight(self) -> f32 {
+        match self {
+            FlowNorm::ActionDims => 1.0,
+            FlowNorm::Padded32 => 7.0 / 32.0,
+        }
+    }
+
+    fn legacy() -> Self {
+        FlowNorm::ActionDims
+    }
+}
+
+fn legacy_supervision() -> bool {
+    false
+}
+
 /// Training hyper-parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct TrainConfig {
@@ -28,6 +64,15 @@ pub struct TrainConfig {
     pub reg_weight: f32,
     /// Image augmentation on/off.
     pub augment: bool,
+    /// Flow-loss normalisation (default `Padded32`, the public code's, which the paper's loss
+    /// weights assume; runs saved without the field used `ActionDims`).
+    #[serde(default = "FlowNorm::legacy")]
+    pub flow_norm: FlowNorm,
+    /// P-only / E-only (paper-style, without `--reference-route-modes`) keep both supervision
+    /// losses, the unused descriptor's too (default; the public code always supervises both).
+    /// Off: only the used descriptor is supervised (runs saved without the field).
+    #[serde(default = "legacy_supervision")]
+    pub supervise_both_descriptors: bool,
 }
 
 impl Default for TrainConfig {
@@ -44,6 +89,8 @@ impl Default for TrainConfig {
             huber_delta: 0.1,
             reg_weight: 1e-5,
             augment: true,
+            flow_norm: FlowNorm::Padded32,
+            supervise_both_descriptors: true,
         }
     }
 }

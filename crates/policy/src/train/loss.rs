@@ -1,4 +1,5 @@
-//! Training losses (paper eq. 11, App. A.6): flow-matching MSE (mean over `[b, H, 7]`)
+//! Training losses (paper eq. 11, App. A.6): flow-matching MSE (mean over `[b, H, 7]`, times
+//! 7/32 with [`FlowNorm::Padded32`](crate::train::config::FlowNorm), the default)
 //! `+ 0.5 Huber(P̂, P; δ = 0.1) + 0.2 BCE(Ê, E)` (router-supervised methods)
 //! `+ 1e-5 Σ_layers (||B_P||² + ||B_E||² + ||B_PE||²)` (PhaseLoRA family; the public code has no
 //! such term: set `reg_weight = 0` to follow it) `+` LoRA-SP's auxiliary losses. P̂ and Ê are not
@@ -100,12 +101,17 @@ pub fn compute_loss(
     let tau_t = Tensor::<1>::from_data(TensorData::new(tau, [b]), &device);
     let v = model.velocity(&cache, x_tau, tau_t, &mut ctx);
     let flow = (v - u).square().mean();
-    let mut total = flow.clone();
+    let w_flow = tc.flow_norm.weight();
+    let mut total = if w_flow == 1.0 {
+        flow.clone()
+    } else {
+        flow.clone().mul_scalar(w_flow)
+    };
     let (mut lp, mut le) = (None, None);
     if let (Some((d, true)), Some(k)) = (&desc, kind)
         && k.router_supervised()
     {
-        let [use_p, use_e] = match (k, reference) {
+        let [use_p, use_e] = match (k, reference || tc.supervise_both_descriptors) {
             (AdapterKind::POnly, false) => [true, false],
             (AdapterKind::EOnly, false) => [false, true],
             _ => [true, true],
