@@ -38,6 +38,11 @@ struct Args {
     /// Print one JSON object per episode instead of a table.
     #[arg(long)]
     json: bool,
+    /// Serve the policy with P̂, Ê ~ U(0, 1) per chunk instead of its router (the public code's
+    /// eval-time random-descriptor variant; PhaseLoRA-family or scalar-gate checkpoints). The
+    /// JSON output's `descriptors` field labels the variant.
+    #[arg(long)]
+    random_eval_descriptors: bool,
 }
 
 enum Actor {
@@ -64,8 +69,9 @@ fn main() -> Result<()> {
         None => Actor::Scripted(None),
         Some(dir) => {
             let device = phaselora_policy::util::device::parse_device(&args.device)?;
-            let policy = Policy::load(dir, &device)
+            let mut policy = Policy::load(dir, &device)
                 .with_context(|| format!("loading policy {}", dir.display()))?;
+            policy.set_random_eval_descriptors(args.random_eval_descriptors)?;
             if !policy.cfg.cameras.is_empty() {
                 if scene.spec.cameras.is_empty() {
                     bail!(
@@ -83,6 +89,10 @@ fn main() -> Result<()> {
                 e: Vec::new(),
             }
         }
+    };
+    let descriptors = match &actor {
+        Actor::Learned { policy, .. } => policy.descriptor_source().name(),
+        Actor::Scripted(_) => "none",
     };
     let who = if args.policy.is_some() {
         "policy"
@@ -188,7 +198,8 @@ fn main() -> Result<()> {
             println!(
                 "{}",
                 serde_json::json!({"episode": ep, "seed": seed, "success": success, "steps": steps,
-                    "steps_per_s": steps as f64 / secs, "mean_p_hat": p_mean, "mean_e_hat": e_mean})
+                    "steps_per_s": steps as f64 / secs, "mean_p_hat": p_mean, "mean_e_hat": e_mean,
+                    "descriptors": descriptors})
             );
         } else {
             println!(

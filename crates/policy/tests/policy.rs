@@ -510,3 +510,65 @@ fn baselines_replace_lora_on_both_sides() {
     // The default is the paper's.
     assert!(AdapterSettings::new(AdapterKind::Dora, 8, 16).baseline_on_prefix);
 }
+
+/// The public code's eval-time random-descriptor variant: a trained PhaseLoRA served with
+/// U(0, 1) descriptors (seeded per episode), labelled apart from the paper's train-and-eval control.
+#[test]
+fn eval_time_random_descriptors_replace_the_router() {
+    use phaselora_policy::inference::policy::DescriptorSource;
+    let (_d, set) = synth("randeval", 2, 10);
+    let dev = Device::flex();
+    let cfg = with_adapter(&tiny(&set), AdapterKind::Phaselora);
+    let model = VlaModel::new(&cfg, 0, &dev)
+        .attach_adapters(&cfg, 0, &dev)
+        .map(&mut PathMapper::new(Randomise(SeededRng::new(4))));
+    let mut policy = Policy::from_parts(
+        cfg.clone(),
+        model,
+        set.norm.clone(),
+        set.tokenizer.clone(),
+        &dev,
+    );
+    assert_eq!(policy.descriptor_source(), DescriptorSource::Router);
+    let step = set.dataset.read_step(0, 0).unwrap();
+    let obs = Observation {
+        images: step.images.clone(),
+        state: step.state.clone(),
+        instruction: set.dataset.episodes[0].header.meta.instruction.clone(),
+    };
+    policy.reset(1);
+    let routed: Vec<_> = (0..3).map(|_| policy.infer(&obs).unwrap()).collect();
+    policy.set_random_eval_descriptors(true).unwrap();
+    assert_eq!(policy.descriptor_source(), DescriptorSource::RandomEvalOnly);
+    assert_eq!(policy.descriptor_source().name(), "random_eval_only");
+    let draw = |policy: &mut Policy| {
+        policy.reset(1);
+        (0..3)
+            .map(|_| policy.infer(&obs).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let a = draw(&mut policy);
+    let b = draw(&mut policy);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(
+            (x.p_hat, x.e_hat, &x.actions),
+            (y.p_hat, y.e_hat, &y.actions),
+            "seeded per episode"
+        );
+    }
+    assert!(a.iter().zip(&routed).all(|(x, r)| x.p_hat != r.p_hat));
+    assert!(a[0].p_hat != a[1].p_hat, "one draw per chunk");
+    assert!(
+        a.iter()
+            .all(|c| (0.0..1.0).contains(&c.p_hat.unwrap())
+                && (0.0..1.0).contains(&c.e_hat.unwrap()))
+    );
+    policy.set_random_eval_descriptors(false).unwrap();
+    assert_eq!(policy.descriptor_source(), DescriptorSource::Router);
+    // Models without descriptor-dependent adapters refuse it.
+    let lcfg = with_adapter(&tiny(&set), AdapterKind::Lora);
+    let lm = VlaModel::new(&lcfg, 0, &dev).attach_adapters(&lcfg, 0, &dev);
+    let mut lp = Policy::from_parts(lcfg, lm, set.norm.clone(), set.tokenizer.clone(), &dev);
+    assert!(lp.set_random_eval_descriptors(true).is_err());
+    assert_eq!(lp.descriptor_source(), DescriptorSource::None);
+}

@@ -11,7 +11,7 @@
 //! # Ok::<(), phaselora_policy::PolicyError>(())
 //! ```
 
-use crate::adapters::{AdapterCtx, Route};
+use crate::adapters::{AdapterCtx, AdapterKind, Route};
 use crate::checkpoint;
 use crate::dataset::tokenizer::Tokenizer;
 use crate::dataset::{NormStats, Observation, RgbImage, build_input};
@@ -53,8 +53,37 @@ pub struct Policy {
     merger: Option<crate::inference::merge::RouteMerger>,
     /// Host copy of the router with its input projections folded (see [`crate::inference::host_router`]).
     host_router: Option<crate::inference::host_router::HostRouter>,
+    /// Eval-time random descriptors (the public code's `--randomize-router-pe`): a trained model
+    /// served with `P̂, Ê ~ U(0, 1)` per chunk instead of its router; reseeded by `reset`.
+    random_eval: Option<SeededRng>,
     rng: SeededRng,
     device: Device,
+}
+
+/// Where the descriptors of a policy's chunks come from, to label results with the variant of
+/// the random-descriptor control they use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DescriptorSource {
+    /// No descriptors (LoRA, DoRA, LoRA-MoE, LoRA-SP, pretrained).
+    None,
+    /// The learned router.
+    Router,
+    /// `random_descriptors` trained and evaluated with U(0, 1) draws (the paper's control).
+    RandomTrainAndEval,
+    /// A router-trained model served with U(0, 1) draws (the public code's eval-time variant).
+    RandomEvalOnly,
+}
+
+impl DescriptorSource {
+    /// Label used in result files.
+    pub fn name(self) -> &'static str {
+        match self {
+            DescriptorSource::None => "none",
+            DescriptorSource::Router => "router",
+            DescriptorSource::RandomTrainAndEval => "random_train_and_eval",
+            DescriptorSource::RandomEvalOnly => "random_eval_only",
+        }
+    }
 }
 
 impl Policy {
@@ -97,15 +126,48 @@ impl Policy {
             execute_steps,
             merger,
             host_router,
+            random_eval: None,
             rng: SeededRng::derived(0, "inference"),
             device: device.clone(),
         }
     }
 
-    /// Starts an episode: clears the history and reseeds the sampling noise with `seed`.
+    /// Starts an episode: clears the history and reseeds the sampling noise (and eval-time random
+    /// descriptors) with `seed`.
     pub fn reset(&mut self, seed: u64) {
         self.history.reset();
         self.rng = SeededRng::derived(seed, "inference");
+        if self.random_eval.is_some() {
+            self.random_eval = Some(SeededRng::derived(seed, "eval-descriptors"));
+        }
+    }
+
+    /// Serves this model with `P̂, Ê ~ U(0, 1)` (seeded, one pair per chunk) instead of its
+    /// router: the public code's eval-time random-descriptor variant. Needs descriptor-dependent
+    /// adapters (PhaseLoRA family or scalar gate).
+    pub fn set_random_eval_descriptors(&mut self, on: bool) -> Result<()> {
+        let kind = self.cfg.adapter.as_ref().map(|a| a.kind);
+        if on && !kind.is_some_and(|k| k.is_phaselora_family() || k == AdapterKind::ScalarGate) {
+            return Err(crate::error::PolicyError::config(
+                "adapter",
+                format!(
+                    "eval-time random descriptors need a PhaseLoRA-family or scalar-gate model, not {}",
+                    kind.map(|k| k.name()).unwrap_or("a pretrained one")
+                ),
+            ));
+        }
+        self.random_eval = on.then(|| SeededRng::derived(0, "eval-descriptors"));
+        Ok(())
+    }
+
+    /// Which descriptors this policy's chunks use.
+    pub fn descriptor_source(&self) -> DescriptorSource {
+        match self.cfg.adapter.as_ref().map(|a| a.kind) {
+            _ if self.random_eval.is_some() => DescriptorSource::RandomEvalOnly,
+            Some(AdapterKind::RandomDescriptors) => DescriptorSource::RandomTrainAndEval,
+            Some(k) if k.has_router() => DescriptorSource::Router,
+            _ => DescriptorSource::None,
+        }
     }
 
     /// Predicts an action chunk (10 Euler steps) and pushes the first `execute_steps` predicted
@@ -146,7 +208,7 @@ impl Policy {
         // Fast path (PhaseLoRA family): the router and the merge on host slices.
         let fast = match (&self.host_router, &self.merger, adapter) {
             (Some(hr), Some(mg), Some((kind, reference)))
-                if kind != crate::adapters::AdapterKind::RandomDescriptors =>
+                if kind != AdapterKind::RandomDescriptors && self.random_eval.is_none() =>
             {
                 let pool = crate::inference::host_router::prefix_summary(
                     &crate::util::model_io::host_vec(emb.clone()),
@@ -254,8 +316,11 @@ impl Policy {
         history: &[[f32; 7]],
     ) -> Option<(f32, f32)> {
         let kind = self.cfg.adapter.as_ref()?.kind;
+        if let Some(r) = &mut self.random_eval {
+            return Some((r.uniform(), r.uniform()));
+        }
         if let Some(hr) = &self.host_router
-            && kind != crate::adapters::AdapterKind::RandomDescriptors
+            && kind != AdapterKind::RandomDescriptors
         {
             let pool = crate::inference::host_router::prefix_summary(
                 &crate::util::model_io::host_vec(emb.clone()),
