@@ -159,6 +159,14 @@ fn parameter_counts_follow_the_formulas_and_highrank_matches() {
         rows.iter()
             .all(|r| r.trainable > 0 && r.trainable < r.total)
     );
+    // Table 1's % is over the backbone (the frozen pretrained model), which is the same for
+    // every method.
+    let backbone = count_params(&VlaModel::new(&base, 0, &dev), |_| false).0;
+    for r in &rows {
+        assert_eq!(r.backbone, backbone, "{}", r.method);
+        let want = 100.0 * r.trainable as f64 / backbone as f64;
+        assert!((r.percent_backbone - want).abs() < 1e-9 && r.percent_backbone > r.percent);
+    }
 }
 
 #[test]

@@ -369,3 +369,46 @@ fn flow_normalisation_and_ablation_supervision_switches() {
     assert_eq!(old.flow_norm, FlowNorm::ActionDims);
     assert!(!old.supervise_both_descriptors);
 }
+
+/// The adapters' auxiliary losses are averaged over the layers that produce them by default
+/// (LoRA-SP on both sides of the tiny model: 2 × 2 × 7 = 28 layers), summed with `Sum`; LoRA-MoE's
+/// load-balancing loss is off unless weighted.
+#[test]
+fn auxiliary_losses_are_averaged_over_layers_and_moe_balance_is_a_switch() {
+    use phaselora_policy::train::{AuxReduction, FlowNorm};
+    let (_d, set) = synth("auxloss", 3, 12);
+    let dev = Device::flex().autodiff();
+    let idx: Vec<(usize, usize)> = (0..6).map(|i| set.index[i * 5]).collect();
+    let scalar = |t: burn::tensor::Tensor<1>| host_vec(t)[0];
+    let aux = |cfg: &phaselora_policy::model::PolicyConfig, red: AuxReduction| {
+        let model = VlaModel::new(&tiny(&set), 1, &dev).attach_adapters(cfg, 3, &dev);
+        let batch = set.batch(cfg, &idx, None, &dev).unwrap();
+        let mut t = tc(1, 1e-3);
+        t.flow_norm = FlowNorm::ActionDims;
+        t.aux_reduction = red;
+        let p = compute_loss(&model, cfg, &t, &batch, &mut SeededRng::new(2));
+        p.aux.map(scalar).unwrap_or(0.0)
+    };
+    assert_eq!(
+        TrainConfig::default().aux_reduction,
+        AuxReduction::MeanOverLayers
+    );
+    let sp = with_adapter(&tiny(&set), AdapterKind::LoraSp);
+    let (sum, mean) = (
+        aux(&sp, AuxReduction::Sum),
+        aux(&sp, AuxReduction::MeanOverLayers),
+    );
+    assert!(
+        sum > 0.0 && (sum / mean - 28.0).abs() < 1e-3,
+        "sum {sum} mean {mean}"
+    );
+    let mut moe = with_adapter(&tiny(&set), AdapterKind::LoraMoe);
+    assert!(
+        aux(&moe, AuxReduction::Sum).abs() < 1e-7,
+        "balance loss must be off by default"
+    );
+    moe.adapter.as_mut().unwrap().moe_balance_weight = 0.01;
+    let b = aux(&moe, AuxReduction::MeanOverLayers);
+    // N Σ f_i P_i ≥ 1 per layer, so the weighted mean is at least 0.01.
+    assert!(b >= 0.01 - 1e-6 && b < 0.04, "{b}");
+}

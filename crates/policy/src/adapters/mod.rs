@@ -85,8 +85,11 @@ pub struct AdapterCtx {
     pub route: Option<Route>,
     /// Inference mode (LoRA-SP energy pruning, no auxiliary losses).
     pub inference: bool,
-    /// Sum of auxiliary adapter losses collected during the pass.
+    /// Sum of auxiliary adapter losses collected during the pass (LoRA-SP's, LoRA-MoE's
+    /// load-balancing term), already weighted.
     pub aux: Option<Tensor<1>>,
+    /// Number of layers that added to `aux` (to average over layers).
+    pub aux_layers: usize,
 }
 
 impl AdapterCtx {
@@ -96,10 +99,12 @@ impl AdapterCtx {
             route: None,
             inference,
             aux: None,
+            aux_layers: 0,
         }
     }
 
     fn add_aux(&mut self, t: Tensor<1>) {
+        self.aux_layers += 1;
         self.aux = Some(match self.aux.take() {
             Some(a) => a + t,
             None => t,
@@ -120,9 +125,15 @@ pub struct AdapterSettings {
     pub alpha_over_rank: f32,
     /// Std of the Gaussian init of A (0.01).
     pub init_std: f32,
-    /// LoRA-MoE experts.
+    /// LoRA-MoE experts (4; every expert is used for every token: a dense softmax mixture, no
+    /// top-k).
     pub moe_experts: usize,
-    /// LoRA-SP singular-value MLP hidden size (paper 256).
+    /// Weight of LoRA-MoE's Switch-style load-balancing loss `N Σ_i f_i P_i` per layer (0 = off,
+    /// the default: neither the paper nor the public code gives one).
+    #[serde(default)]
+    pub moe_balance_weight: f32,
+    /// LoRA-SP singular-value MLP hidden size (paper 256 at π0.5 scale; see
+    /// [`AdapterSettings::sp_hidden_for`]).
     pub sp_hidden: usize,
     /// LoRA-SP energy threshold (0.9).
     pub sp_energy: f32,
@@ -146,11 +157,21 @@ impl AdapterSettings {
             alpha_over_rank: 1.0,
             init_std: 0.01,
             moe_experts: 4,
+            moe_balance_weight: 0.0,
             sp_hidden: 32,
             sp_energy: 0.9,
             reference_route_modes: false,
             baseline_on_prefix: true,
         }
+    }
+}
+
+impl AdapterSettings {
+    /// LoRA-SP's MLP hidden size for an action expert of width `expert_width`: the paper's 256 at
+    /// π0.5's width 1024, scaled with the width for the smaller presets (tiny 8, small 16, base
+    /// 64), at least 8.
+    pub fn sp_hidden_for(expert_width: usize) -> usize {
+        (256 * expert_width / 1024).max(8)
     }
 }
 
@@ -252,16 +273,19 @@ impl AdaptedLinear {
                     rng,
                     device,
                 )),
-                AdapterKind::LoraMoe => Adapter::Moe(moe::MoeAdapter::new(
-                    d_in,
-                    d_out,
-                    s.moe_experts,
-                    r,
-                    alpha_of(r),
-                    s.init_std,
-                    rng,
-                    device,
-                )),
+                AdapterKind::LoraMoe => Adapter::Moe(
+                    moe::MoeAdapter::new(
+                        d_in,
+                        d_out,
+                        s.moe_experts,
+                        r,
+                        alpha_of(r),
+                        s.init_std,
+                        rng,
+                        device,
+                    )
+                    .with_balance_weight(s.moe_balance_weight),
+                ),
                 AdapterKind::LoraSp => Adapter::Sp(lora_sp::SpAdapter::new(
                     d_in,
                     d_out,
@@ -304,7 +328,13 @@ impl AdaptedLinear {
                         x.clone(),
                         ctx.route.as_ref().expect("scalar-gate layer needs a route"),
                     ),
-                    Adapter::Moe(m) => m.delta(x.clone()),
+                    Adapter::Moe(m) => {
+                        let (d, aux) = m.delta(x.clone(), ctx.inference);
+                        if let Some(aux) = aux {
+                            ctx.add_aux(aux);
+                        }
+                        d
+                    }
                     Adapter::Sp(sp) => {
                         let (d, aux) = sp.delta(x.clone(), ctx.inference);
                         if let Some(aux) = aux {

@@ -94,6 +94,7 @@ fn zero_factors_equal_lora(d_in: usize, d_out: usize, r: usize, scale: f32) {
             )),
             inference: true,
             aux: None,
+            aux_layers: 0,
         };
         let y_p = host_vec(base_p.forward(x.clone(), &mut ctx));
         assert_eq!(
@@ -113,6 +114,7 @@ fn zero_factors_equal_lora(d_in: usize, d_out: usize, r: usize, scale: f32) {
         route: Some(route(AdapterKind::Phaselora, &[0.5; 32], &[0.5; 32])),
         inference: true,
         aux: None,
+        aux_layers: 0,
     };
     assert_ne!(y_l, host_vec(base_p.forward(x, &mut ctx)));
 }

@@ -1,4 +1,6 @@
-//! Table-1-style trainable-parameter counts for every method.
+//! Table-1-style trainable-parameter counts for every method. The paper's Table 1 reports the
+//! trainable parameters as a percentage of the backbone (the pretrained model without adapters);
+//! `percent_backbone` is that figure, `percent` the share of all parameters of the fine-tuned model.
 
 use crate::adapters::{AdapterKind, AdapterSettings};
 use crate::model::{PolicyConfig, VlaModel};
@@ -21,6 +23,10 @@ pub struct ParamRow {
     pub total: usize,
     /// `100 · trainable / total`.
     pub percent: f64,
+    /// Parameters of the backbone (the pretrained model: every non-adapter, non-router tensor).
+    pub backbone: usize,
+    /// `100 · trainable / backbone`, as in the paper's Table 1.
+    pub percent_backbone: f64,
 }
 
 /// Instantiates each method on `base_cfg` (whose `adapter` gives the ranks) and counts parameters.
@@ -47,6 +53,8 @@ pub fn table(
                 trainable,
                 total,
                 percent: 100.0 * trainable as f64 / total as f64,
+                backbone: total - trainable,
+                percent_backbone: 100.0 * trainable as f64 / (total - trainable) as f64,
             }
         })
         .collect()

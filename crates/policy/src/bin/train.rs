@@ -18,7 +18,7 @@ use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
-use phaselora_policy::train::{FlowNorm, TrainConfig, Trainer};
+use phaselora_policy::train::{AuxReduction, FlowNorm, TrainConfig, Trainer};
 use phaselora_policy::util::device::parse_device;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -93,8 +93,16 @@ enum Cmd {
         /// LoRA-SP replace LoRA on both sides, as in the paper's baseline-fairness setting.
         #[arg(long)]
         lora_only_prefix: bool,
+        /// LoRA-SP singular-value MLP hidden size (default: the paper's 256 scaled with the
+        /// expert width, 256 · width / 1024, at least 8: tiny 8, small 16, base 64).
+        #[arg(long)]
+        lora_sp_hidden: Option<usize>,
+        /// LoRA-MoE load-balancing loss weight (Switch-style `N Σ f_i P_i` per layer; 0 = off).
+        #[arg(long, default_value_t = 0.0)]
+        moe_balance_weight: f32,
     },
-    /// Print trainable parameter counts and % for every method (JSON on the last line).
+    /// Print trainable parameter counts for every method, as % of the backbone (the paper's
+    /// Table 1) and of the whole fine-tuned model (JSON on the last line).
     Params {
         /// Preset.
         #[arg(long, default_value = "small")]
@@ -155,6 +163,10 @@ struct RunArgs {
     /// public code).
     #[arg(long)]
     drop_unused_supervision: bool,
+    /// Sum the adapters' auxiliary losses (LoRA-SP, LoRA-MoE balance) over the layers instead of
+    /// averaging them.
+    #[arg(long)]
+    aux_sum: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -177,6 +189,11 @@ impl RunArgs {
                 FlowNormArg::ActionDims => FlowNorm::ActionDims,
             },
             supervise_both_descriptors: !self.drop_unused_supervision,
+            aux_reduction: if self.aux_sum {
+                AuxReduction::Sum
+            } else {
+                AuxReduction::MeanOverLayers
+            },
             ..TrainConfig::default()
         }
     }
@@ -320,6 +337,8 @@ fn main() -> Result<()> {
             reference_route_modes,
             router_state_input,
             lora_only_prefix,
+            lora_sp_hidden,
+            moe_balance_weight,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -337,6 +356,9 @@ fn main() -> Result<()> {
             let mut s = AdapterSettings::new(kind, vlm_rank, expert_rank);
             s.reference_route_modes = reference_route_modes;
             s.baseline_on_prefix = !lora_only_prefix;
+            s.sp_hidden =
+                lora_sp_hidden.unwrap_or(AdapterSettings::sp_hidden_for(cfg.expert_width));
+            s.moe_balance_weight = moe_balance_weight;
             cfg.adapter = Some(s);
             cfg.router_state_input = router_state_input;
             let set = open_set(&args.data, None, tok)?;
@@ -360,19 +382,24 @@ fn main() -> Result<()> {
             expert_rank,
         } => {
             let cfg = PolicyConfig::preset(&preset, vec!["base".into(), "wrist".into()], 3, 128)?;
-            let rows = phaselora_policy::analysis::params::table(
-                &cfg,
-                &AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank),
-                &burn::tensor::Device::flex(),
-            );
+            let mut s = AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank);
+            s.sp_hidden = AdapterSettings::sp_hidden_for(cfg.expert_width);
+            let rows =
+                phaselora_policy::analysis::params::table(&cfg, &s, &burn::tensor::Device::flex());
             println!(
-                "{:<20} {:>5} {:>5} {:>12} {:>12} {:>8}",
-                "method", "r_vlm", "r_ae", "trainable", "total", "%"
+                "{:<20} {:>5} {:>5} {:>12} {:>12} {:>11} {:>8}",
+                "method", "r_vlm", "r_ae", "trainable", "backbone", "% backbone", "% total"
             );
             for r in &rows {
                 println!(
-                    "{:<20} {:>5} {:>5} {:>12} {:>12} {:>7.2}%",
-                    r.method, r.vlm_rank, r.expert_rank, r.trainable, r.total, r.percent
+                    "{:<20} {:>5} {:>5} {:>12} {:>12} {:>10.2}% {:>7.2}%",
+                    r.method,
+                    r.vlm_rank,
+                    r.expert_rank,
+                    r.trainable,
+                    r.backbone,
+                    r.percent_backbone,
+                    r.percent
                 );
             }
             println!("{}", serde_json::to_string(&rows)?);

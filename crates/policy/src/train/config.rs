@@ -39,6 +39,22 @@ fn legacy_supervision() -> bool {
     false
 }
 
+/// How the adapters' auxiliary losses (LoRA-SP's spectral and router terms, LoRA-MoE's load
+/// balancing) are combined over the adapted layers.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AuxReduction {
+    /// Mean over the layers that produce one (default: the weights 1e-2 / 1e-3 then apply to
+    /// the model as a whole, whatever its depth).
+    MeanOverLayers,
+    /// Sum over the layers (this crate's earlier behaviour; runs saved without the field).
+    Sum,
+}
+
+fn legacy_aux() -> AuxReduction {
+    AuxReduction::Sum
+}
+
 /// Training hyper-parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct TrainConfig {
@@ -73,6 +89,10 @@ pub struct TrainConfig {
     /// Off: only the used descriptor is supervised (runs saved without the field).
     #[serde(default = "legacy_supervision")]
     pub supervise_both_descriptors: bool,
+    /// Reduction of the adapters' auxiliary losses over layers (default mean; the paper and the
+    /// public code's available files do not say).
+    #[serde(default = "legacy_aux")]
+    pub aux_reduction: AuxReduction,
 }
 
 impl Default for TrainConfig {
@@ -91,6 +111,7 @@ impl Default for TrainConfig {
             augment: true,
             flow_norm: FlowNorm::Padded32,
             supervise_both_descriptors: true,
+            aux_reduction: AuxReduction::MeanOverLayers,
         }
     }
 }

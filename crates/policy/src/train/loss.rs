@@ -2,8 +2,9 @@
 //! 7/32 with [`FlowNorm::Padded32`](crate::train::config::FlowNorm), the default)
 //! `+ 0.5 Huber(P̂, P; δ = 0.1) + 0.2 BCE(Ê, E)` (router-supervised methods)
 //! `+ 1e-5 Σ_layers (||B_P||² + ||B_E||² + ||B_PE||²)` (PhaseLoRA family; the public code has no
-//! such term: set `reg_weight = 0` to follow it) `+` LoRA-SP's auxiliary losses. P̂ and Ê are not
-//! detached, so the flow loss also trains the router.
+//! such term: set `reg_weight = 0` to follow it) `+` the adapters' auxiliary losses (LoRA-SP's;
+//! LoRA-MoE's optional load balancing), averaged over the layers by default ([`AuxReduction`]).
+//! P̂ and Ê are not detached, so the flow loss also trains the router.
 //!
 //! The L2 term is not built into the autodiff graph: [`compute_loss`] returns the data terms and
 //! the trainer applies the L2 term through the optimizer as its exact gradient `2λB`, added before
@@ -14,7 +15,7 @@ use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
 use crate::model::descriptors::descriptors;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::train::config::TrainConfig;
+use crate::train::config::{AuxReduction, TrainConfig};
 use crate::util::rng::SeededRng;
 use burn::tensor::activation::softplus;
 use burn::tensor::{Tensor, TensorData};
@@ -30,6 +31,8 @@ pub struct LossParts {
     pub p: Option<Tensor<1>>,
     /// E BCE loss (0 when unsupervised).
     pub e: Option<Tensor<1>>,
+    /// The adapters' auxiliary losses as added to the total (reduced over layers), if any.
+    pub aux: Option<Tensor<1>>,
     /// Predicted descriptors `[b]`, if any.
     pub descriptors: Option<(Tensor<1>, Tensor<1>)>,
 }
@@ -127,14 +130,19 @@ pub fn compute_loss(
         lp = Some(p_loss);
         le = Some(e_loss);
     }
-    if let Some(aux) = ctx.aux.take() {
-        total = total + aux;
+    let aux = ctx.aux.take().map(|aux| match tc.aux_reduction {
+        AuxReduction::Sum => aux,
+        AuxReduction::MeanOverLayers => aux.div_scalar(ctx.aux_layers.max(1) as f32),
+    });
+    if let Some(aux) = &aux {
+        total = total + aux.clone();
     }
     LossParts {
         total,
         flow,
         p: lp,
         e: le,
+        aux,
         descriptors: desc.map(|(d, _)| (d.p, d.e)),
     }
 }

@@ -7,6 +7,6 @@ pub mod loss;
 pub mod optim;
 pub mod trainer;
 
-pub use config::{FlowNorm, TrainConfig};
+pub use config::{AuxReduction, FlowNorm, TrainConfig};
 pub use loss::{LossParts, bce_with_logits, compute_loss, descriptor_regulariser, huber};
 pub use trainer::{StepMetrics, TrainState, Trainer};
