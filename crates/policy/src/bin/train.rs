@@ -66,6 +66,13 @@ enum Cmd {
         /// state; off by default).
         #[arg(long)]
         state_in_prefix: bool,
+        /// Action horizon H (paper: 10 on LIBERO, 50 in the real-world setting).
+        #[arg(long, default_value_t = 10)]
+        horizon: usize,
+        /// Steps of each chunk executed before replanning (paper: 5 on LIBERO, 10 of 50 in the
+        /// real-world setting); the router history keeps the first 5 of them per chunk.
+        #[arg(long, default_value_t = 5)]
+        execute_steps: usize,
     },
     /// Fine-tune a frozen pretrained base with an adapter on one suite's dataset.
     Finetune {
@@ -309,6 +316,8 @@ fn main() -> Result<()> {
         Cmd::Pretrain {
             run: args,
             state_in_prefix,
+            horizon,
+            execute_steps,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -321,6 +330,8 @@ fn main() -> Result<()> {
             let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;
             cfg.max_text_len = tok.max_len;
             cfg.state_in_prefix = state_in_prefix;
+            cfg.horizon = horizon;
+            cfg.execute_steps = execute_steps;
             let set = open_set(&args.data, None, tok)?;
             run_loop(
                 Trainer::pretrain(cfg, args.train_config(), &device)?,
