@@ -94,7 +94,9 @@ fn main() -> anyhow::Result<()> {
             lr: 1e-4,
             ..TrainConfig::default()
         };
-        let mut tr = Trainer::finetune(VlaModel::new(&base, 0, &ad), cfg, tc, &ad)?;
+        // Non-zero adaRMS gates (as bench_policy): gradients reach every expert adapter.
+        let model = VlaModel::new(&base, 0, &ad).with_random_modulation(0.05, 0);
+        let mut tr = Trainer::finetune(model, cfg, tc, &ad)?;
         for _ in 0..3 {
             tr.step_on_batch(&batch)?;
         }

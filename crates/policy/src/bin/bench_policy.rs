@@ -44,6 +44,11 @@ struct Args {
     /// Expert rank.
     #[arg(long, default_value_t = 16)]
     expert_rank: usize,
+    /// Fine-tune a fresh base (zero adaRMS gates: the expert adapters get all-zero gradients)
+    /// instead of the default base with adaRMS modulation weights ~ N(0, 0.05²) (as
+    /// `torch_minivla.py --random-base`), which stands in for a pretrained one.
+    #[arg(long)]
+    fresh_base: bool,
 }
 
 /// Timed chunks per inference burst.
@@ -109,6 +114,14 @@ fn main() -> Result<()> {
             lr: 1e-4,
             ..TrainConfig::default()
         };
+        let base_model = |device: &burn::tensor::Device| {
+            let m = VlaModel::new(&base_cfg, 0, device);
+            if args.fresh_base {
+                m
+            } else {
+                m.with_random_modulation(0.05, 0)
+            }
+        };
         let (trainer, cfg) = if name == "pretrain" {
             (
                 Trainer::pretrain(base_cfg.clone(), tc, &ad)?,
@@ -120,11 +133,11 @@ fn main() -> Result<()> {
             let mut cfg = base_cfg.clone();
             cfg.adapter = Some(AdapterSettings::new(kind, args.vlm_rank, args.expert_rank));
             (
-                Trainer::finetune(VlaModel::new(&base_cfg, 0, &ad), cfg.clone(), tc, &ad)?,
+                Trainer::finetune(base_model(&ad), cfg.clone(), tc, &ad)?,
                 cfg,
             )
         };
-        let model = VlaModel::new(&base_cfg, 0, &plain).attach_adapters(&cfg, 0, &plain);
+        let model = base_model(&plain).attach_adapters(&cfg, 0, &plain);
         let policy = Policy::from_parts(cfg.clone(), model, norm.clone(), tok.clone(), &plain);
         variants.push((name.clone(), trainer, policy, Vec::new(), Vec::new()));
     }
@@ -184,7 +197,7 @@ fn main() -> Result<()> {
         results.insert(name.clone(), entry);
     }
     let _ = std::fs::remove_dir_all(&tmp);
-    let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "pinned_threads": pinned, "results": results});
+    let out = serde_json::json!({"bench": "bench_policy", "preset": args.preset, "device": args.device, "batch_size": args.batch_size, "runs": runs, "euler_steps": base_cfg.euler_steps, "vlm_rank": args.vlm_rank, "expert_rank": args.expert_rank, "fresh_base": args.fresh_base, "trim_last_prefix_layer": phaselora_policy::model::vla::trim_last_prefix_layer(), "pinned_threads": pinned, "results": results});
     println!("{out}");
     Ok(())
 }

@@ -5,7 +5,7 @@
 
 use super::config::PolicyConfig;
 use super::layers::{AdaRms, Projections, RmsNorm, attention, dense, posemb_sincos, split_heads};
-use crate::adapters::{AdapterCtx, ResolvedRanks, Side, param_match};
+use crate::adapters::{Adapter, AdapterCtx, ResolvedRanks, Side, param_match};
 use crate::util::rng::SeededRng;
 use crate::router::{HISTORY_FEATURES, Router};
 use burn::module::{Module, Param};
@@ -59,6 +59,23 @@ pub struct PrefixCache {
     pub key_mask: Tensor<4>,
     /// Per layer `(k, v)`, each `[b, heads, n, head_dim]`.
     pub kv: Vec<(Tensor<4>, Tensor<4>)>,
+}
+
+/// Whether [`VlaModel::encode_embedded`] skips the last prefix layer's queries, attention,
+/// output projection and MLP, whose results nothing reads (default). `PHASELORA_FULL_PREFIX=1`
+/// runs them anyway (the A/B switch of the benchmarks; outputs and gradients are identical).
+pub fn trim_last_prefix_layer() -> bool {
+    static TRIM: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *TRIM.get_or_init(|| std::env::var("PHASELORA_FULL_PREFIX").map_or(true, |v| v != "1"))
+}
+
+/// Whether a prefix layer's skippable projections carry an adapter with an auxiliary loss
+/// (LoRA-SP): that loss depends on their inputs, so such a layer is never trimmed.
+fn has_aux_loss(l: &PrefixLayer) -> bool {
+    let p = &l.proj;
+    [&p.q, &p.o, &p.gate, &p.up, &p.down]
+        .iter()
+        .any(|a| matches!(a.adapter, Some(Adapter::Sp(_))))
 }
 
 /// The policy network.
@@ -138,6 +155,24 @@ impl VlaModel {
             router: None,
             heads: cfg.heads,
         }
+    }
+
+    /// Sets every adaRMS modulation weight (expert layers and final norm) to `N(0, std²)` from
+    /// `seed`, so that the gates are non-zero and gradients reach every expert adapter (the
+    /// benchmarks' stand-in for a pretrained base; a fresh base has zero gates).
+    pub fn with_random_modulation(mut self, std: f32, seed: u64) -> Self {
+        let mut rng = SeededRng::derived(seed, "random_modulation");
+        let mut set = |n: &mut AdaRms| {
+            let [c, d3] = n.modulation.weight.dims();
+            let device = n.modulation.weight.val().device();
+            n.modulation.weight = Param::from_tensor(rng.normal_tensor([c, d3], std, &device));
+        };
+        for l in &mut self.expert_layers {
+            set(&mut l.attn_norm);
+            set(&mut l.ffn_norm);
+        }
+        set(&mut self.final_norm);
+        self
     }
 
     /// Router parameter count for a config (0 without router).
@@ -230,6 +265,18 @@ impl VlaModel {
         input: &ModelInput,
         ctx: &mut AdapterCtx,
     ) -> PrefixCache {
+        self.encode_embedded_with(emb, input, ctx, trim_last_prefix_layer())
+    }
+
+    /// [`encode_embedded`](Self::encode_embedded) with an explicit choice of trimming the last
+    /// layer's unread work (`trim`; see [`trim_last_prefix_layer`]).
+    pub fn encode_embedded_with(
+        &self,
+        emb: Tensor<3>,
+        input: &ModelInput,
+        ctx: &mut AdapterCtx,
+        trim: bool,
+    ) -> PrefixCache {
         let [b, n, _] = emb.dims();
         let key_mask = input
             .prefix_valid
@@ -239,9 +286,18 @@ impl VlaModel {
             .mul_scalar(-1e9)
             .reshape([b, 1, 1, n]);
         let mut x = emb.clone();
-        let mut kv = Vec::with_capacity(self.prefix_layers.len());
-        for l in &self.prefix_layers {
+        let depth = self.prefix_layers.len();
+        let mut kv = Vec::with_capacity(depth);
+        for (i, l) in self.prefix_layers.iter().enumerate() {
             let h = l.attn_norm.forward(x.clone());
+            if trim && i + 1 == depth && !has_aux_loss(l) {
+                // Only this layer's keys and values are read (by the action expert): its
+                // queries, attention, output projection and MLP never reach an output.
+                let k = split_heads(l.proj.k.forward(h.clone(), ctx), self.heads);
+                let v = split_heads(l.proj.v.forward(h, ctx), self.heads);
+                kv.push((k, v));
+                break;
+            }
             let q = split_heads(l.proj.q.forward(h.clone(), ctx), self.heads);
             let k = split_heads(l.proj.k.forward(h.clone(), ctx), self.heads);
             let v = split_heads(l.proj.v.forward(h, ctx), self.heads);
