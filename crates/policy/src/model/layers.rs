@@ -200,8 +200,13 @@ pub fn tanh_fast<const D: usize>(x: Tensor<D>) -> Tensor<D> {
 /// `0.5 (1 + tanh(u)) = σ(2u)`: `x · σ(2 √(2/π) (x + 0.044715 x³))`.
 pub fn gelu_tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     const K: f32 = 1.595_769; // 2·sqrt(2/π)
-    let inner = x.clone() + x.clone().powi_scalar(3).mul_scalar(0.044715);
-    x.mul(sigmoid_fast(inner.mul_scalar(K)))
+    // `x + 0.044715 x³ = x (1 + 0.044715 x²)`: `x²` is one multiply, where `powi_scalar(3)` goes
+    // through a scalar `powf` per element on the flex backend (~10 % of a training step's
+    // instructions in its forward and backward).
+    let inner = x
+        .clone()
+        .mul(x.clone().square().mul_scalar(0.044715 * K).add_scalar(K));
+    x.mul(sigmoid_fast(inner))
 }
 
 #[cfg(test)]
