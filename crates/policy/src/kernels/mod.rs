@@ -4,6 +4,7 @@
 //!   backend-extension op with a hand-written backward) over [`phaselora_kernel`];
 //! - [`router_op`] (the router's history projection, conditioning, dropout, GRU input projection
 //!   and recurrence as one op) over [`gru_kernel`];
+//! - [`geglu_op`] (the MLPs' `gelu_tanh(g) · u` as one op with a hand-written backward);
 //! - host helpers: `host_gemm` (matrix products through the `gemm` crate), `simd` (AVX-512 /
 //!   AVX2 / baseline dispatch), `flex_io` (host copies of flex tensors).
 //!
@@ -12,6 +13,7 @@
 //! model, adapters or router types.
 
 pub(crate) mod flex_io;
+pub mod geglu_op;
 pub mod gru_kernel;
 pub(crate) mod host_gemm;
 pub mod phaselora_kernel;

@@ -136,12 +136,27 @@ impl Projections {
         ]
     }
 
-    /// GeGLU MLP `down(gelu_tanh(gate(x)) · up(x))`.
+    /// GeGLU MLP `down(gelu_tanh(gate(x)) · up(x))`; the product is one fused op on the flex
+    /// backend ([`crate::kernels::geglu_op`]; `PHASELORA_COMPOSED_GEGLU=1` runs the composed
+    /// ops there too), the composed ops elsewhere.
     pub fn mlp(&self, x: Tensor<3>, ctx: &mut AdapterCtx) -> Tensor<3> {
-        let g = gelu_tanh(self.gate.forward(x.clone(), ctx));
+        let g = self.gate.forward(x.clone(), ctx);
         let u = self.up.forward(x, ctx);
-        self.down.forward(g.mul(u), ctx)
+        let h = if fused_geglu_enabled() {
+            crate::kernels::geglu_op::fused_geglu(g.clone(), u.clone())
+        } else {
+            None
+        };
+        let h = h.unwrap_or_else(|| gelu_tanh(g).mul(u));
+        self.down.forward(h, ctx)
     }
+}
+
+/// Whether [`Projections::mlp`] uses the fused GeGLU op on the flex backend (default; the A/B
+/// switch `PHASELORA_COMPOSED_GEGLU=1` turns it off).
+pub fn fused_geglu_enabled() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var("PHASELORA_COMPOSED_GEGLU").map_or(true, |v| v != "1"))
 }
 
 /// `[b, t, h·hd]` → `[b, h, t, hd]`.
