@@ -6,6 +6,7 @@
 //!   and recurrence as one op) over [`gru_kernel`];
 //! - `adamw`: the per-parameter host passes (L2 gradient + norm, update) behind
 //!   [`crate::train::optim::AdamW`];
+//! - [`geglu_op`] (the MLPs' `gelu_tanh(g) · u` as one op with a hand-written backward);
 //! - host helpers: `host_gemm` (matrix products through the `gemm` crate), `simd` (AVX-512 /
 //!   AVX2 / baseline dispatch), `flex_io` (host copies of flex tensors).
 //!
@@ -17,6 +18,7 @@
 
 pub(crate) mod adamw;
 pub(crate) mod flex_io;
+pub mod geglu_op;
 pub mod gru_kernel;
 pub(crate) mod host_gemm;
 pub mod phaselora_kernel;
