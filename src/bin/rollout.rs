@@ -4,6 +4,8 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use phaselora::demo::{policy_observation, renderer};
+use phaselora::diagnostics::EpisodeDiagnostics;
+use phaselora::replay::Replay;
 use phaselora_gym::Env;
 use phaselora_policy::inference::policy::Policy;
 use phaselora_sim::scripted::PickPlace;
@@ -35,13 +37,19 @@ struct Args {
     /// Device for the policy (`cpu`, or `cuda`/`wgpu` when built with those features).
     #[arg(long, default_value = "cpu")]
     device: String,
-    /// Print one JSON object per episode instead of a table.
+    /// Print one JSON object per episode instead of a table (with per-episode diagnostics:
+    /// max lift, gripper flips, closest approach, final distances, orientation drift, hover share).
     #[arg(long)]
     json: bool,
+    /// Open-loop replay instead of the expert: the actions of one recorded episode (a seed of
+    /// the expert on this scene, or a dataset episode folder) applied blindly to every episode.
+    #[arg(long, value_name = "SEED|EPISODE_DIR", conflicts_with = "policy")]
+    replay_demo: Option<String>,
 }
 
 enum Actor {
     Scripted(Option<PickPlace>),
+    Replay(Replay),
     Learned {
         policy: Box<Policy>,
         queue: Vec<[f32; 7]>,
@@ -61,6 +69,10 @@ fn main() -> Result<()> {
         .with_context(|| format!("loading scene {}", args.scene.display()))?;
     let scene = env.inner().scene().clone();
     let mut actor = match &args.policy {
+        None if args.replay_demo.is_some() => {
+            let src = args.replay_demo.as_deref().expect("checked");
+            Actor::Replay(Replay::load(src, &mut env)?)
+        }
         None => Actor::Scripted(None),
         Some(dir) => {
             let device = phaselora_policy::util::device::parse_device(&args.device)?;
@@ -84,10 +96,10 @@ fn main() -> Result<()> {
             }
         }
     };
-    let who = if args.policy.is_some() {
-        "policy"
-    } else {
-        "scripted expert"
+    let who = match &actor {
+        Actor::Learned { .. } => "policy".to_owned(),
+        Actor::Replay(r) => format!("open-loop replay of {}", r.source),
+        Actor::Scripted(_) => "scripted expert".to_owned(),
     };
     let header = format!(
         "scene {} ({}): \"{}\" with the {who}",
@@ -107,7 +119,9 @@ fn main() -> Result<()> {
     for ep in 0..args.episodes {
         let seed = args.seed + ep as u64;
         let (mut obs, _) = env.reset(Some(seed), None)?;
+        let mut diag = EpisodeDiagnostics::for_scene(&scene.spec, &obs);
         match &mut actor {
+            Actor::Replay(_) => {}
             Actor::Scripted(expert) => {
                 *expert = Some(
                     PickPlace::for_scene(&scene.spec)
@@ -131,6 +145,7 @@ fn main() -> Result<()> {
         let success = loop {
             let action = match &mut actor {
                 Actor::Scripted(expert) => expert.as_mut().expect("set at reset").act(&obs),
+                Actor::Replay(r) => r.action(steps as usize),
                 Actor::Learned {
                     policy,
                     queue,
@@ -150,6 +165,7 @@ fn main() -> Result<()> {
             };
             let step = env.step(&action)?;
             steps += 1;
+            diag.record(&obs, &action, &step.obs);
             obs = step.obs;
             if step.terminated {
                 break true;
@@ -170,6 +186,7 @@ fn main() -> Result<()> {
             }
         };
         let (p_mean, e_mean, detail) = match &actor {
+            Actor::Replay(_) => (f32::NAN, f32::NAN, String::new()),
             Actor::Scripted(expert) => (
                 f32::NAN,
                 f32::NAN,
@@ -188,7 +205,8 @@ fn main() -> Result<()> {
             println!(
                 "{}",
                 serde_json::json!({"episode": ep, "seed": seed, "success": success, "steps": steps,
-                    "steps_per_s": steps as f64 / secs, "mean_p_hat": p_mean, "mean_e_hat": e_mean})
+                    "steps_per_s": steps as f64 / secs, "mean_p_hat": p_mean, "mean_e_hat": e_mean,
+                    "diagnostics": diag.summary()})
             );
         } else {
             println!(

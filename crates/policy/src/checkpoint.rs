@@ -17,10 +17,12 @@
 //! with Burn module paths as keys, all tensors F32 little-endian, so the bytes round-trip exactly.
 
 use crate::dataset::NormStats;
+use crate::dataset::tokenizer::Tokenizer;
 use crate::error::{PolicyError, Result};
 use crate::model::PolicyConfig;
-use crate::util::model_io::{MapAction, ParamFn, PathMapper, is_adapter_path, list_params, param_data};
-use crate::dataset::tokenizer::Tokenizer;
+use crate::util::model_io::{
+    MapAction, ParamFn, PathMapper, is_adapter_path, list_params, param_data,
+};
 use burn::module::Module;
 use burn::tensor::{Tensor, TensorData};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};

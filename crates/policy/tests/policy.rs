@@ -8,11 +8,11 @@ use phaselora_policy::checkpoint;
 use phaselora_policy::dataset::{
     self, EpisodeDataset, EpisodeMeta, EpisodeWriter, Observation, RgbImage, StepRecord,
 };
+use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::util::model_io::{
     MapAction, ParamFn, PathMapper, count_params, host_vec, is_adapter_path, list_params,
 };
-use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::util::rng::SeededRng;
 
 mod common;

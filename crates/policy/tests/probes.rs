@@ -7,8 +7,8 @@ use burn::tensor::{Device, Tensor};
 use common::*;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::util::model_io::host_vec;
 use phaselora_policy::train::optim::collect_grads;
+use phaselora_policy::util::model_io::host_vec;
 use phaselora_policy::util::rng::SeededRng;
 
 /// Timing probe (not a test of behaviour): router forward+backward at batch 32, `small` preset.

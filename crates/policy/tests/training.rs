@@ -7,12 +7,12 @@ use burn::tensor::Device;
 use common::*;
 use phaselora_policy::adapters::AdapterKind;
 use phaselora_policy::dataset::Observation;
-use phaselora_policy::model::VlaModel;
-use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
-use phaselora_policy::train::optim::collect_grads;
 use phaselora_policy::inference::policy::Policy;
-use phaselora_policy::util::rng::SeededRng;
+use phaselora_policy::model::VlaModel;
+use phaselora_policy::train::optim::collect_grads;
 use phaselora_policy::train::{Trainer, compute_loss};
+use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
+use phaselora_policy::util::rng::SeededRng;
 
 #[test]
 fn only_trainable_parameters_change_and_router_gets_both_gradients() {

@@ -2,18 +2,34 @@
 //! grasp site through approach, descend, close, lift, carry, lower, release, retreat with
 //! proportional OSC_POSE delta actions. Used by the `rollout` binary and as a demonstration
 //! source for datasets; it is not a learned policy.
+//!
+//! The expert is **Markovian**: its action is a function of the current observation only (site
+//! pose, finger opening, the gripper's rate-limited command, arm joint velocities, object poses).
+//! There is no integral term, no timer and no remembered phase, so a learned policy that sees
+//! the same scene can in principle reproduce it, and after a disturbance (a blocked descent, a
+//! slipped grasp) the script picks up from wherever the scene is. The phase is re-derived every
+//! step with dead bands (hysteresis comes from the observed gripper command, not from memory):
+//!
+//! - holding the object (gripper closed, fingers stopped on something, the object between them)
+//!   -> lift straight up, carry above the destination, lower, release;
+//! - gripper closing at the grasp point -> keep closing until the command saturates;
+//! - otherwise (open) -> go up if low and off to the side, move above the grasp point, descend,
+//!   close when there; once the object rests on the destination, open and retreat.
+//!
+//! Orientation has real feedback: `drx, dry` turn the site's downward axis back to vertical,
+//! `drz` squares the fingers with a box's faces while approaching.
 
 use crate::obs::Observation;
 use crate::scene::{SceneFile, ShapeSpec};
 
-/// Phases of the script, in order.
+/// Phases of the script (re-derived from every observation; see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
     /// Move above the object with the gripper open.
     Approach,
     /// Go down to the grasp height.
     Descend,
-    /// Close the gripper and wait.
+    /// Close the gripper.
     Close,
     /// Lift the object.
     Lift,
@@ -27,7 +43,8 @@ pub enum Phase {
     Retreat,
 }
 
-/// The expert's state.
+/// The expert: constants of the scene's goal, and the phase of the last action (a report, not
+/// an input: [`act`](Self::act) does not read it).
 #[derive(Debug, Clone)]
 pub struct PickPlace {
     object: String,
@@ -36,21 +53,14 @@ pub struct PickPlace {
     grasp_height: f32,
     place_height: f32,
     phase: Phase,
-    timer: u32,
-    /// Site position when the gripper closed: the lift goes straight up from here.
-    lift_from: Option<[f32; 3]>,
     /// Symmetry period of the object's footprint about z (rad) for aligning the fingers with
     /// its faces; `None` for round objects.
     yaw_period: Option<f32>,
-    /// Integral of the position error in this phase (m * steps): a payload makes the soft OSC
-    /// sag, and the integral term removes that steady-state error.
-    integral: [f32; 3],
+    /// The site's approach axis `(column, sign)` and its world direction at the first
+    /// observation: the tilt the rotation feedback holds. Every episode starts from the
+    /// scene's fixed initial joints, so this is a constant of the scene, not episode memory.
+    reference_axis: Option<((usize, f32), [f32; 3])>,
 }
-
-/// Integral gain per control step.
-const KI: f32 = 0.15;
-/// Anti-windup bound on the integral (m).
-const INTEGRAL_LIMIT: f32 = 0.03;
 
 /// Yaw of the closing axis (site +y) about world z, from a site quaternion `[x, y, z, w]`.
 fn closing_axis_yaw(q: [f32; 4]) -> f32 {
@@ -66,6 +76,54 @@ fn object_yaw(q: [f32; 4]) -> f32 {
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
+/// Columns of the rotation matrix of a quaternion `[x, y, z, w]`.
+fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
+    let [x, y, z, w] = q;
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + z * w),
+            2.0 * (x * z - y * w),
+        ],
+        [
+            2.0 * (x * y - z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + x * w),
+        ],
+        [
+            2.0 * (x * z + y * w),
+            2.0 * (y * z - x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+/// The site axis pointing most downwards in orientation `q`: `(column index, sign)`.
+fn downward_axis(q: [f32; 4]) -> (usize, f32) {
+    let cols = rotation_columns(q);
+    let mut best = (2, 1.0, f32::INFINITY);
+    for (i, c) in cols.iter().enumerate() {
+        for sign in [1.0f32, -1.0] {
+            if sign * c[2] < best.2 {
+                best = (i, sign, sign * c[2]);
+            }
+        }
+    }
+    (best.0, best.1)
+}
+
+/// World-frame rotation (axis × sin angle, x and y only) that turns the site's approach axis
+/// (column `axis.0`, sign `axis.1`) in orientation `q` onto the direction `reference`.
+fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] {
+    let c = rotation_columns(q)[axis.0];
+    let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
+    // a × r, x and y components.
+    [
+        a[1] * reference[2] - a[2] * reference[1],
+        a[2] * reference[0] - a[0] * reference[2],
+    ]
+}
+
 /// `a` wrapped into `(-period / 2, period / 2]`.
 fn wrap(a: f32, period: f32) -> f32 {
     a - period * (a / period).round()
@@ -76,7 +134,38 @@ const CLEARANCE: f32 = 0.08;
 /// site, so lower grasps would drive the fingers into the table.
 const MIN_GRASP_HEIGHT: f32 = 0.036;
 const GAIN: f32 = 1.0 / 0.05; // metres -> action units (0.05 m per unit)
+/// Radians per rotation action unit.
+const ROT_UNIT: f32 = 0.5;
+/// Position tolerance of "reached" (m).
 const TOLERANCE: f32 = 0.006;
+/// Horizontal error below which the site may descend onto the grasp point (m).
+const XY_DESCEND: f32 = 0.008;
+/// Horizontal error above which a low site first goes back up (m).
+const XY_REAPPROACH: f32 = 0.02;
+/// Distance from the grasp point within which a closing gripper keeps closing (m).
+const CLOSE_RADIUS: f32 = 0.02;
+/// Distance from the grasp point that counts as reached once the arm has settled (m): with no
+/// integral term the soft OSC stops a few millimetres short.
+const SETTLED_REACH: f32 = 0.012;
+/// Horizontal distance from the place point within which a held object is lowered (m).
+const LOWER_XY: f32 = 0.025;
+/// Distance between the site and the grasp point of a held object (m): larger means it slipped.
+const HOLD_RADIUS: f32 = 0.03;
+/// Finger opening below which a closed gripper holds nothing (m).
+const EMPTY_OPENING: f32 = 0.0015;
+/// Arm joint speed below which the arm counts as settled (rad/s).
+const SETTLED: f32 = 0.05;
+/// Lowering tolerance in z (m): a payload makes the soft OSC sag, so the site settles a little
+/// above the goal; with no integral term, "settled close enough" ends the descent.
+const LOWER_Z_TOLERANCE: f32 = 0.02;
+
+fn norm(v: [f32; 3]) -> f32 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
 
 impl PickPlace {
     /// A script for the scene's first `on` goal, or `None` when there is none.
@@ -109,12 +198,10 @@ impl PickPlace {
             object: object.name.clone(),
             target: goal.args[1].clone(),
             grasp_offset,
-            grasp_height,
+            grasp_height: grasp_height.max(MIN_GRASP_HEIGHT),
             place_height,
             phase: Phase::Approach,
-            timer: 0,
-            lift_from: None,
-            integral: [0.0; 3],
+            reference_axis: None,
             yaw_period: match object.shape {
                 ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 1e-3 => {
                     Some(std::f32::consts::FRAC_PI_2)
@@ -123,24 +210,18 @@ impl PickPlace {
                 _ => None,
             },
         })
-        .map(|mut p: Self| {
-            p.grasp_height = p.grasp_height.max(MIN_GRASP_HEIGHT);
-            p
-        })
     }
 
-    /// Current phase.
+    /// Phase of the last action.
     pub fn phase(&self) -> Phase {
         self.phase
     }
 
-    /// Next action for an observation.
-    pub fn act(&mut self, obs: &Observation) -> [f32; 7] {
+    /// The phase for an observation (a pure function of it) and the site goal and gripper
+    /// command of that phase.
+    pub fn decide(&self, obs: &Observation) -> Option<(Phase, [f32; 3], f32)> {
         let site = obs.grasp_site_position;
-        let Some(obj_pose) = obs.object(&self.object) else {
-            return [0.0; 7];
-        };
-        let obj = obj_pose.position;
+        let obj = obs.object(&self.object)?.position;
         let dest = obs.object(&self.target).map(|o| o.position).unwrap_or(obj);
         let grasp = [
             obj[0] + self.grasp_offset[0],
@@ -152,63 +233,130 @@ impl PickPlace {
             dest[1] + self.grasp_offset[1],
             dest[2] + self.place_height + self.grasp_height + 0.01,
         ];
-        let above = |p: [f32; 3], dz: f32| [p[0], p[1], p[2] + dz];
-        let (goal, gripper) = match self.phase {
-            Phase::Approach => (above(grasp, CLEARANCE), -1.0),
-            Phase::Descend => (grasp, -1.0),
-            Phase::Close => (site, 1.0),
-            Phase::Lift => (above(*self.lift_from.get_or_insert(site), CLEARANCE), 1.0),
-            Phase::Carry => (above(place, CLEARANCE), 1.0),
-            Phase::Lower => (place, 1.0),
-            Phase::Release => (site, -1.0),
-            Phase::Retreat => (above(place, CLEARANCE), -1.0),
-        };
-        // Turn the fingers square to the object's faces while approaching (0.5 rad per unit).
-        let drz = match (self.phase, self.yaw_period) {
-            (Phase::Approach | Phase::Descend, Some(period)) => wrap(
-                object_yaw(obj_pose.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
+        let above = |p: [f32; 3]| [p[0], p[1], p[2] + CLEARANCE];
+        let opening = obs.finger_positions.first().copied().unwrap_or(0.0).abs();
+        let to_grasp = norm(sub(grasp, site));
+        let xy = |a: [f32; 3], b: [f32; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let settled = obs
+            .joint_velocities
+            .iter()
+            .fold(0.0f32, |m, v| m.max(v.abs()))
+            < SETTLED;
+        // The object is over the destination, its bottom less than 2 cm above the top: from
+        // here a release drops it on.
+        let obj_placed = xy(obj, dest) < 0.025
+            && obj[2] - (dest[2] + self.place_height) < 0.02
+            && self.target != self.object;
+        // The command leaves -1 only when a close was commanded (it moves 0.25 per step).
+        let closing = obs.gripper_command > -0.99 && !obj_placed;
+        let closed = obs.gripper_command >= 0.999;
+        let held = closed && opening > EMPTY_OPENING && to_grasp < HOLD_RADIUS;
+        Some(if held {
+            let carry_z = place[2] + CLEARANCE;
+            let xy_p = xy(site, place);
+            let low = site[2] < carry_z - 0.02;
+            if obj_placed
+                || norm(sub(place, site)) < TOLERANCE
+                || (xy_p < LOWER_XY && site[2] - place[2] < LOWER_Z_TOLERANCE && settled)
+            {
+                (Phase::Release, site, -1.0)
+            } else if xy_p < XY_DESCEND || (xy_p < LOWER_XY && (low || settled)) {
+                (Phase::Lower, place, 1.0)
+            } else if low {
+                (Phase::Lift, [site[0], site[1], carry_z], 1.0)
+            } else {
+                (Phase::Carry, above(place), 1.0)
+            }
+        } else if closing && !closed && to_grasp < CLOSE_RADIUS {
+            (Phase::Close, grasp, 1.0)
+        } else if obj_placed && obs.gripper_command > -0.99 {
+            (Phase::Release, site, -1.0)
+        } else if obj_placed {
+            (Phase::Retreat, above(place), -1.0)
+        } else if closing {
+            // An empty or slipped grasp: open again where we are (and start over).
+            (Phase::Release, site, -1.0)
+        } else {
+            let err_xy = xy(grasp, site);
+            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
+            {
+                (Phase::Close, grasp, 1.0)
+            } else if err_xy < XY_DESCEND && self.aligned(obs) {
+                (Phase::Descend, grasp, -1.0)
+            } else if err_xy > XY_REAPPROACH || site[2] >= grasp[2] + CLEARANCE - 0.01 {
+                (Phase::Approach, above(grasp), -1.0)
+            } else {
+                // Low and a little off: correct x/y at this height.
+                (Phase::Approach, [grasp[0], grasp[1], site[2]], -1.0)
+            }
+        })
+    }
+
+    /// Yaw error of the fingers against the object's faces (0 for round objects).
+    fn yaw_error(&self, obs: &Observation) -> f32 {
+        match (self.yaw_period, obs.object(&self.object)) {
+            (Some(period), Some(o)) => wrap(
+                object_yaw(o.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
                 period,
             ),
             _ => 0.0,
-        };
-        let err = [goal[0] - site[0], goal[1] - site[1], goal[2] - site[2]];
-        let dist = (err[0] * err[0] + err[1] * err[1] + err[2] * err[2]).sqrt();
-        self.timer += 1;
-        let reached = dist < TOLERANCE;
-        let next = match self.phase {
-            Phase::Approach if reached && drz.abs() < 0.03 => Some(Phase::Descend),
-            Phase::Descend if reached => Some(Phase::Close),
-            Phase::Close if self.timer >= 12 => Some(Phase::Lift),
-            Phase::Lift if reached || (self.timer > 40 && dist < 3.0 * TOLERANCE) => {
-                Some(Phase::Carry)
-            }
-            Phase::Carry if reached => Some(Phase::Lower),
-            Phase::Lower if reached || self.timer > 40 => Some(Phase::Release),
-            Phase::Release if self.timer >= 10 => Some(Phase::Retreat),
-            _ => None,
-        };
-        if let Some(p) = next {
-            self.phase = p;
-            self.timer = 0;
-            self.integral = [0.0; 3];
         }
-        for (i, e) in self.integral.iter_mut().zip(err) {
-            *i = (*i + KI * e).clamp(-INTEGRAL_LIMIT, INTEGRAL_LIMIT);
-        }
-        let err = [
-            err[0] + self.integral[0],
-            err[1] + self.integral[1],
-            err[2] + self.integral[2],
-        ];
+    }
+
+    fn aligned(&self, obs: &Observation) -> bool {
+        self.yaw_error(obs).abs() < 0.03
+    }
+
+    /// Next action for an observation (a function of `obs` alone).
+    pub fn act(&mut self, obs: &Observation) -> [f32; 7] {
+        let Some((phase, goal, gripper)) = self.decide(obs) else {
+            return [0.0; 7];
+        };
+        self.phase = phase;
+        let site = obs.grasp_site_position;
+        let drz = match phase {
+            Phase::Approach | Phase::Descend => self.yaw_error(obs),
+            _ => 0.0,
+        };
+        let q = obs.grasp_site_quaternion;
+        let (axis, reference) = *self.reference_axis.get_or_insert_with(|| {
+            let axis = downward_axis(q);
+            let c = rotation_columns(q)[axis.0];
+            (axis, [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]])
+        });
+        let [tx, ty] = tilt_error(q, axis, reference);
+        let err = sub(goal, site);
         let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
+        let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         [
             c(err[0]),
             c(err[1]),
             c(err[2]),
-            0.0,
-            0.0,
-            (drz / 0.5).clamp(-1.0, 1.0),
+            r(tx),
+            r(ty),
+            r(drz),
             gripper,
         ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tilt_error_is_zero_at_the_reference_and_turns_back_to_it() {
+        // Identity: the z column points up, so its negative is the downward axis.
+        let id = [0.0, 0.0, 0.0, 1.0];
+        let axis = downward_axis(id);
+        assert_eq!(axis, (2, -1.0));
+        let down = [0.0, 0.0, -1.0];
+        let e = tilt_error(id, axis, down);
+        assert!(e[0].abs() < 1e-6 && e[1].abs() < 1e-6, "{e:?}");
+        // Rotated by a small angle about world x: the error rotates back.
+        let a = 0.1f32;
+        let q = [(a / 2.0).sin(), 0.0, 0.0, (a / 2.0).cos()];
+        let e = tilt_error(q, axis, down);
+        assert!((e[0] + a.sin()).abs() < 1e-4 && e[1].abs() < 1e-6, "{e:?}");
     }
 }

@@ -86,7 +86,12 @@ impl PhaseLoraAdapter {
                 self.lora_be.as_ref().map(|p| p.val()),
                 self.lora_bpe.as_ref().map(|p| p.val()),
             ];
-            match crate::kernels::phaselora_op::fused_delta(x.clone(), self.lora_a.val(), c.clone(), given) {
+            match crate::kernels::phaselora_op::fused_delta(
+                x.clone(),
+                self.lora_a.val(),
+                c.clone(),
+                given,
+            ) {
                 Some(out) => out,
                 None => {
                     let h = linear(x, self.lora_a.val(), None);

@@ -14,12 +14,12 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::checkpoint;
-use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
-use phaselora_policy::util::device::parse_device;
-use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::dataset::tokenizer::Tokenizer;
-use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
+use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::util::device::parse_device;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

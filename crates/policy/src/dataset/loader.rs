@@ -4,12 +4,12 @@ use super::format::RgbImage;
 use super::image::{Augment, patchify};
 use super::reader::EpisodeDataset;
 use super::stats::NormStats;
+use crate::dataset::tokenizer::Tokenizer;
 use crate::error::{PolicyError, Result};
 use crate::model::{ModelInput, PolicyConfig};
-use crate::util::rng::SeededRng;
-use crate::router::{history_features, offline_history};
-use crate::dataset::tokenizer::Tokenizer;
 use crate::router::weak_targets::{WeakTargetConfig, weak_targets};
+use crate::router::{history_features, offline_history};
+use crate::util::rng::SeededRng;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 /// A borrowed sample: images, normalised state, instruction.

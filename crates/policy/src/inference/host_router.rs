@@ -9,8 +9,8 @@
 
 use crate::kernels::gru_kernel::{self, GruDims};
 use crate::kernels::host_gemm::{View, matmul};
-use crate::util::model_io::host_vec;
 use crate::router::{HISTORY_FEATURES, Router};
+use crate::util::model_io::host_vec;
 use burn::nn::Linear;
 
 /// Host copy of a linear layer (`w: [d_in, d_out]`, row layout).

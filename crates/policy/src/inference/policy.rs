@@ -13,12 +13,12 @@
 
 use crate::adapters::{AdapterCtx, Route};
 use crate::checkpoint;
+use crate::dataset::tokenizer::Tokenizer;
 use crate::dataset::{NormStats, Observation, RgbImage, build_input};
 use crate::error::Result;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::util::rng::SeededRng;
 use crate::router::ActionHistory;
-use crate::dataset::tokenizer::Tokenizer;
+use crate::util::rng::SeededRng;
 use burn::tensor::Device;
 use std::path::Path;
 
@@ -207,7 +207,8 @@ impl Policy {
                 None => (None, None, None),
             },
         };
-        let noise = crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
+        let noise =
+            crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
             noise,

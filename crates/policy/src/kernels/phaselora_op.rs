@@ -7,9 +7,9 @@
 //! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
 //! adapter runs the composed ops.
 
-use crate::util::device::is_flex;
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
+use crate::util::device::is_flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;

@@ -248,17 +248,19 @@ impl Router {
         );
         let fused = match biases {
             (Some(b_p), Some(b_i), Some(b_h)) if allow_fused => {
-                crate::kernels::router_op::fused_last_state(crate::kernels::router_op::RouterInputs {
-                    features: features.clone(),
-                    p: self.action_proj.weight.val(),
-                    b_p: b_p.val(),
-                    c: c.clone(),
-                    mask: dropout.clone(),
-                    w_i: self.gru.input.weight.val(),
-                    b_i: b_i.val(),
-                    w_h: self.gru.hidden.weight.val(),
-                    b_h: b_h.val(),
-                })
+                crate::kernels::router_op::fused_last_state(
+                    crate::kernels::router_op::RouterInputs {
+                        features: features.clone(),
+                        p: self.action_proj.weight.val(),
+                        b_p: b_p.val(),
+                        c: c.clone(),
+                        mask: dropout.clone(),
+                        w_i: self.gru.input.weight.val(),
+                        b_i: b_i.val(),
+                        w_h: self.gru.hidden.weight.val(),
+                        b_h: b_h.val(),
+                    },
+                )
             }
             _ => None,
         };

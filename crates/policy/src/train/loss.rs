@@ -12,8 +12,8 @@
 use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
 use crate::model::{PolicyConfig, VlaModel};
-use crate::util::rng::SeededRng;
 use crate::train::TrainConfig;
+use crate::util::rng::SeededRng;
 use burn::tensor::activation::softplus;
 use burn::tensor::{Tensor, TensorData};
 

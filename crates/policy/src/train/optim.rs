@@ -12,8 +12,8 @@
 //! arithmetic as a per-tensor update. On a GPU device this costs one download of the gradients and
 //! values and one upload of the new values per step.
 
-use crate::util::model_io::{MapAction, ParamFn, PathMapper};
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
+use crate::util::model_io::{MapAction, ParamFn, PathMapper};
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Gradients, Tensor, TensorData};
 use serde::{Deserialize, Serialize};

@@ -3,13 +3,13 @@
 
 use burn::tensor::Tensor;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::PolicyConfig;
+use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::TrainConfig;
 use phaselora_policy::util::model_io::{MapAction, ParamFn};
 use phaselora_policy::util::rng::SeededRng;
-use phaselora_policy::dataset::tokenizer::Tokenizer;
-use phaselora_policy::train::TrainConfig;
-use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use std::path::PathBuf;
 
 pub fn tmpdir(name: &str) -> PathBuf {
