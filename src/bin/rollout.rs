@@ -45,6 +45,10 @@ struct Args {
     /// the expert on this scene, or a dataset episode folder) applied blindly to every episode.
     #[arg(long, value_name = "SEED|EPISODE_DIR", conflicts_with = "policy")]
     replay_demo: Option<String>,
+    /// Scale of the policy's initial flow noise per chunk (1 = sampling, as the paper; 0 =
+    /// every chunk starts from the same point).
+    #[arg(long, default_value_t = 1.0)]
+    noise_scale: f32,
 }
 
 enum Actor {
@@ -76,8 +80,9 @@ fn main() -> Result<()> {
         None => Actor::Scripted(None),
         Some(dir) => {
             let device = phaselora_policy::util::device::parse_device(&args.device)?;
-            let policy = Policy::load(dir, &device)
+            let mut policy = Policy::load(dir, &device)
                 .with_context(|| format!("loading policy {}", dir.display()))?;
+            policy.noise_scale = args.noise_scale;
             if !policy.cfg.cameras.is_empty() {
                 if scene.spec.cameras.is_empty() {
                     bail!(

@@ -234,7 +234,17 @@ pub fn save_checkpoint<M: Module>(
 
 /// Reads `checkpoint.json`, `norm_stats.json` and `tokenizer.json` of a checkpoint folder.
 pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
-    let meta: CheckpointMeta = crate::util::fsutil::read_json(&dir.join("checkpoint.json"))?;
+    let meta_path = dir.join("checkpoint.json");
+    let mut raw: serde_json::Value = crate::util::fsutil::read_json(&meta_path)?;
+    // Switches added after layout version 1 was written get their old behaviour when absent.
+    if let Some(p) = raw.get_mut("policy").and_then(|p| p.as_object_mut()) {
+        p.entry("resize_with_pad")
+            .or_insert(serde_json::Value::Bool(false));
+    }
+    let meta: CheckpointMeta = serde_json::from_value(raw).map_err(|e| PolicyError::Json {
+        path: meta_path.clone(),
+        message: e.to_string(),
+    })?;
     if meta.version != CHECKPOINT_VERSION {
         return Err(ck_err(
             &dir.join("checkpoint.json"),

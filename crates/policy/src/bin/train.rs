@@ -18,6 +18,7 @@ use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::optim::LrSchedule;
 use phaselora_policy::train::{TrainConfig, Trainer};
 use phaselora_policy::util::device::parse_device;
 use std::io::Write;
@@ -66,6 +67,21 @@ enum Cmd {
         /// state; off by default).
         #[arg(long)]
         state_in_prefix: bool,
+        /// Image side after resizing (overrides the preset's; e.g. 64 with --patch-size 16
+        /// keeps the `small` token count at 4x the pixels).
+        #[arg(long)]
+        image_size: Option<usize>,
+        /// Patch side (overrides the preset's; must divide the image side).
+        #[arg(long)]
+        patch_size: Option<usize>,
+        /// openpi's resize_with_pad (aspect kept, antialiased) instead of point-sampled
+        /// bilinear stretching (the original path).
+        #[arg(long)]
+        resize_with_pad: bool,
+        /// openpi's normalisation of constant dimensions (they un-normalise to ~5e-7, not
+        /// exactly their value; see dataset::stats).
+        #[arg(long)]
+        openpi_constant_dims: bool,
     },
     /// Fine-tune a frozen pretrained base with an adapter on one suite's dataset.
     Finetune {
@@ -89,6 +105,11 @@ enum Cmd {
         /// Feed the state to the router (public code).
         #[arg(long)]
         router_state_input: bool,
+        /// Normalisation statistics: `base` keeps the pretrained checkpoint's (the frozen base
+        /// sees the scales it was trained on), `data` recomputes them on the fine-tuning set
+        /// (openpi's compute_norm_stats per config).
+        #[arg(long, default_value = "base", value_parser = ["base", "data"])]
+        norm_stats: String,
     },
     /// Print trainable parameter counts and % for every method (JSON on the last line).
     Params {
@@ -139,6 +160,24 @@ struct RunArgs {
     /// Disable image augmentation.
     #[arg(long)]
     no_augment: bool,
+    /// LR schedule after warmup: constant (PhaseLoRA public code) or cosine (openpi, down to
+    /// --final-lr-ratio of the peak at the last step).
+    #[arg(long, default_value = "constant", value_parser = ["constant", "cosine"])]
+    schedule: String,
+    /// Cosine end LR / peak (openpi 2.5e-6 / 2.5e-5 = 0.1).
+    #[arg(long, default_value_t = 0.1)]
+    final_lr_ratio: f64,
+    /// EMA decay of the trainable weights, written into the checkpoint (openpi JAX default
+    /// 0.99; the PhaseLoRA PyTorch trainer has none: off unless given).
+    #[arg(long)]
+    ema_decay: Option<f32>,
+    /// Walk seeded per-epoch permutations (every step once per epoch, like the public code's
+    /// shuffling loader) instead of sampling with replacement.
+    #[arg(long)]
+    epoch_shuffle: bool,
+    /// Crop side of the non-wrist views' random crop (openpi 0.95; 1.0 = no crop).
+    #[arg(long, default_value_t = 0.95)]
+    crop_scale: f32,
     /// Continue from `<out>/checkpoint` (bitwise-identical continuation).
     #[arg(long)]
     resume: bool,
@@ -153,6 +192,15 @@ impl RunArgs {
             warmup: self.warmup,
             seed: self.seed,
             augment: !self.no_augment,
+            schedule: if self.schedule == "cosine" {
+                LrSchedule::Cosine
+            } else {
+                LrSchedule::Constant
+            },
+            final_lr_ratio: self.final_lr_ratio,
+            ema_decay: self.ema_decay,
+            epoch_shuffle: self.epoch_shuffle,
+            crop_scale: self.crop_scale,
             ..TrainConfig::default()
         }
     }
@@ -268,6 +316,10 @@ fn main() -> Result<()> {
         Cmd::Pretrain {
             run: args,
             state_in_prefix,
+            image_size,
+            patch_size,
+            resize_with_pad,
+            openpi_constant_dims,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -280,7 +332,16 @@ fn main() -> Result<()> {
             let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;
             cfg.max_text_len = tok.max_len;
             cfg.state_in_prefix = state_in_prefix;
-            let set = open_set(&args.data, None, tok)?;
+            cfg.resize_with_pad = resize_with_pad;
+            if let Some(v) = image_size {
+                cfg.image_size = v;
+            }
+            if let Some(v) = patch_size {
+                cfg.patch_size = v;
+            }
+            let mut set = open_set(&args.data, None, tok)?;
+            set.norm.action.exact_constant = !openpi_constant_dims;
+            set.norm.state.exact_constant = !openpi_constant_dims;
             run_loop(
                 Trainer::pretrain(cfg, args.train_config(), &device)?,
                 &set,
@@ -295,6 +356,7 @@ fn main() -> Result<()> {
             expert_rank,
             reference_route_modes,
             router_state_input,
+            norm_stats,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -303,7 +365,7 @@ fn main() -> Result<()> {
             let Some(kind) = AdapterKind::parse(&adapter) else {
                 bail!("unknown adapter `{adapter}`")
             };
-            let (meta, _, tok) = checkpoint::load_meta(&base)?;
+            let (meta, base_norm, tok) = checkpoint::load_meta(&base)?;
             let base_model = checkpoint::load_params(
                 VlaModel::new(&meta.policy, meta.init_seed, &device),
                 &base,
@@ -313,7 +375,8 @@ fn main() -> Result<()> {
             s.reference_route_modes = reference_route_modes;
             cfg.adapter = Some(s);
             cfg.router_state_input = router_state_input;
-            let set = open_set(&args.data, None, tok)?;
+            let keep = norm_stats == "base";
+            let set = open_set(&args.data, keep.then_some(base_norm), tok)?;
             let h = &set.dataset.episodes[0].header;
             if h.state_dim != cfg.state_dim {
                 bail!(

@@ -1,7 +1,7 @@
 //! Turning episodes and observations into model inputs.
 
 use super::format::RgbImage;
-use super::image::{Augment, patchify};
+use super::image::{Augment, patchify_with};
 use super::reader::EpisodeDataset;
 use super::stats::NormStats;
 use crate::dataset::tokenizer::Tokenizer;
@@ -33,7 +33,23 @@ pub fn build_input(
     tok: &Tokenizer,
     obs: &[SampleRef<'_>],
     histories: &[Vec<[f32; 7]>],
+    rng: Option<&mut SeededRng>,
+    device: &Device,
+) -> Result<ModelInput> {
+    build_input_with_crop(cfg, tok, obs, histories, rng, DEFAULT_CROP_SCALE, device)
+}
+
+/// openpi's random-crop side (95 %).
+pub const DEFAULT_CROP_SCALE: f32 = 0.95;
+
+/// [`build_input`] with the crop side of the augmentation given (`1.0` = no crop).
+pub fn build_input_with_crop(
+    cfg: &PolicyConfig,
+    tok: &Tokenizer,
+    obs: &[SampleRef<'_>],
+    histories: &[Vec<[f32; 7]>],
     mut rng: Option<&mut SeededRng>,
+    crop_scale: f32,
     device: &Device,
 ) -> Result<ModelInput> {
     if tok.max_len != cfg.max_text_len || tok.vocab_size() > cfg.vocab_size {
@@ -74,8 +90,14 @@ pub fn build_input(
                     }
                     let aug = rng
                         .as_deref_mut()
-                        .map(|r| Augment::draw(r, cam.contains("wrist")));
-                    patches.extend(patchify(im, cfg.image_size, cfg.patch_size, aug.as_ref()));
+                        .map(|r| Augment::draw_with_crop(r, cam.contains("wrist"), crop_scale));
+                    patches.extend(patchify_with(
+                        im,
+                        cfg.image_size,
+                        cfg.patch_size,
+                        aug.as_ref(),
+                        cfg.resize_with_pad,
+                    ));
                     valid.extend(std::iter::repeat_n(1.0f32, ppc));
                 }
                 None => {
@@ -234,6 +256,18 @@ impl TrainingSet {
         rng: Option<&mut SeededRng>,
         device: &Device,
     ) -> Result<TrainBatch> {
+        self.batch_with_crop(cfg, idx, rng, DEFAULT_CROP_SCALE, device)
+    }
+
+    /// [`batch`](Self::batch) with the augmentation's crop side given.
+    pub fn batch_with_crop(
+        &self,
+        cfg: &PolicyConfig,
+        idx: &[(usize, usize)],
+        rng: Option<&mut SeededRng>,
+        crop_scale: f32,
+        device: &Device,
+    ) -> Result<TrainBatch> {
         let mut steps = Vec::with_capacity(idx.len());
         let mut hists = Vec::with_capacity(idx.len());
         let mut acts = Vec::with_capacity(idx.len() * cfg.horizon * 7);
@@ -256,7 +290,8 @@ impl TrainingSet {
             .iter()
             .map(|(s, st, ins)| (s.images.as_slice(), st.as_slice(), ins.as_str()))
             .collect();
-        let input = build_input(cfg, &self.tokenizer, &obs, &hists, rng, device)?;
+        let input =
+            build_input_with_crop(cfg, &self.tokenizer, &obs, &hists, rng, crop_scale, device)?;
         let b = idx.len();
         Ok(TrainBatch {
             input,

@@ -15,4 +15,6 @@ pub use stats::{NormStats, QuantileStats};
 pub use synth::{SynthConfig, generate};
 pub mod image;
 pub mod loader;
-pub use loader::{Observation, TrainBatch, TrainingSet, build_input};
+pub use loader::{
+    DEFAULT_CROP_SCALE, Observation, TrainBatch, TrainingSet, build_input, build_input_with_crop,
+};

@@ -2,6 +2,14 @@
 //!
 //! `x' = (x − q01) / (q99 − q01 + 1e-6) · 2 − 1`, inverse applied at inference. Quantiles are exact
 //! (sorted values, linear interpolation), computed over every step of the training set.
+//!
+//! **Constant dimensions** (`q99 − q01 < CONSTANT_SPAN`, e.g. rotation actions that are always 0):
+//! openpi's formula un-normalises any model output to `q01 + (v + 1)/2 · 1e-6`, about 5e-7 for
+//! `q01 = 0`, not 0; under robosuite's goal-update rule a non-zero rotation delta re-anchors the
+//! orientation goal every step, so the policy would control a different system than the data's.
+//! With `exact_constant` (the default for statistics computed here; checkpoints written before
+//! it load with it off, unchanged) such a dimension normalises to 0 and un-normalises to exactly
+//! `q01`. `exact_constant = false` is openpi's behaviour.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,7 +20,13 @@ pub struct QuantileStats {
     pub q01: Vec<f32>,
     /// 99 % quantile per dimension.
     pub q99: Vec<f32>,
+    /// Constant dimensions map to exactly their value (see the module docs; false = openpi).
+    #[serde(default)]
+    pub exact_constant: bool,
 }
+
+/// Quantile span below which a dimension counts as constant.
+pub const CONSTANT_SPAN: f32 = 1e-6;
 
 /// Normalisation statistics saved with every checkpoint.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -51,7 +65,16 @@ impl QuantileStats {
             q01.push(quantile_sorted(&c, 0.01));
             q99.push(quantile_sorted(&c, 0.99));
         }
-        Self { q01, q99 }
+        Self {
+            q01,
+            q99,
+            exact_constant: true,
+        }
+    }
+
+    /// Whether dimension `i` is treated as constant.
+    pub fn is_constant(&self, i: usize) -> bool {
+        self.exact_constant && (self.q99[i] - self.q01[i]).abs() < CONSTANT_SPAN
     }
 
     /// Identity-like stats mapping `[-1, 1]` to itself.
@@ -59,20 +82,29 @@ impl QuantileStats {
         Self {
             q01: vec![-1.0; dim],
             q99: vec![1.0; dim],
+            exact_constant: true,
         }
     }
 
     /// Normalises in place (dimensions beyond the stats are left unchanged).
     pub fn normalise(&self, x: &mut [f32]) {
         for (i, v) in x.iter_mut().enumerate().take(self.q01.len()) {
-            *v = (*v - self.q01[i]) / (self.q99[i] - self.q01[i] + 1e-6) * 2.0 - 1.0;
+            *v = if self.is_constant(i) {
+                0.0
+            } else {
+                (*v - self.q01[i]) / (self.q99[i] - self.q01[i] + 1e-6) * 2.0 - 1.0
+            };
         }
     }
 
     /// Inverse of [`normalise`](Self::normalise).
     pub fn unnormalise(&self, x: &mut [f32]) {
         for (i, v) in x.iter_mut().enumerate().take(self.q01.len()) {
-            *v = (*v + 1.0) / 2.0 * (self.q99[i] - self.q01[i] + 1e-6) + self.q01[i];
+            *v = if self.is_constant(i) {
+                self.q01[i]
+            } else {
+                (*v + 1.0) / 2.0 * (self.q99[i] - self.q01[i] + 1e-6) + self.q01[i]
+            };
         }
     }
 }
@@ -93,5 +125,30 @@ mod tests {
         assert!(x[0].abs() < 1e-5, "{x:?}");
         s.unnormalise(&mut x);
         assert!((x[0] - 50.0).abs() < 1e-4 && (x[1] + 100.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn constant_dimensions_come_out_exactly_constant() {
+        let rows: Vec<Vec<f32>> = (0..50).map(|i| vec![i as f32 * 0.01, 0.0, 0.25]).collect();
+        let mut s = QuantileStats::from_rows(rows.iter().map(|r| r.as_slice()), 3);
+        assert!(s.exact_constant && !s.is_constant(0) && s.is_constant(1) && s.is_constant(2));
+        let mut x = vec![0.2, 0.0, 0.25];
+        s.normalise(&mut x);
+        assert_eq!(&x[1..], &[0.0, 0.0]);
+        // Any model output un-normalises to the constant itself, bit for bit.
+        for v in [-1.0f32, -0.3, 0.0, 0.7, 1.0] {
+            let mut y = vec![v, v, v];
+            s.unnormalise(&mut y);
+            assert_eq!(y[1], 0.0);
+            assert_eq!(y[2], 0.25);
+        }
+        // openpi's formula leaks about 5e-7 (the behaviour of old checkpoints).
+        s.exact_constant = false;
+        let mut y = vec![0.0, 0.0, 0.0];
+        s.unnormalise(&mut y);
+        assert!(y[1] > 4e-7 && y[1] < 6e-7, "{y:?}");
+        // Stats written before the field existed load with openpi's behaviour.
+        let old: QuantileStats = serde_json::from_str(r#"{"q01":[0.0],"q99":[0.0]}"#).unwrap();
+        assert!(!old.exact_constant);
     }
 }

@@ -47,6 +47,9 @@ pub struct Policy {
     pub history: ActionHistory,
     /// Steps of each chunk that are executed and pushed into the history (5).
     pub execute_steps: usize,
+    /// Scale of the initial flow noise (1 = the paper's sampling from N(0, I); 0 starts every
+    /// chunk from the same point, a deterministic policy without fresh noise per chunk).
+    pub noise_scale: f32,
     /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
     /// construction: build a new policy, not just a new `model`, after changing weights).
     merger: Option<crate::inference::merge::RouteMerger>,
@@ -94,6 +97,7 @@ impl Policy {
             tokenizer,
             history,
             execute_steps,
+            noise_scale: 1.0,
             merger,
             host_router,
             rng: SeededRng::derived(0, "inference"),

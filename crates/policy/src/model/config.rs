@@ -24,6 +24,10 @@ pub struct PolicyConfig {
     /// Patch side.
     #[config(default = 8)]
     pub patch_size: usize,
+    /// openpi's `resize_with_pad` (aspect kept, black padding, antialiased filter) instead of
+    /// point-sampled bilinear stretching (the original path; see `dataset::image`).
+    #[config(default = false)]
+    pub resize_with_pad: bool,
     /// Text tokens (BOS included).
     #[config(default = 12)]
     pub max_text_len: usize,

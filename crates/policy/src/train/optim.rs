@@ -46,6 +46,37 @@ impl Default for AdamWSettings {
     }
 }
 
+/// Learning-rate schedule after the linear warmup.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LrSchedule {
+    /// Constant peak LR (the PhaseLoRA public code: its cosine runs from 5e-5 to 5e-5).
+    #[default]
+    Constant,
+    /// Cosine decay from the peak to `final_ratio · peak` at the last step (openpi's
+    /// `CosineDecaySchedule`: warmup 1k, peak 2.5e-5, decay to 2.5e-6, i.e. ratio 0.1).
+    Cosine,
+}
+
+/// Learning rate at `step` (0-based) of `total` under `schedule`: linear warmup from
+/// `peak/(warmup+1)` to `peak`, then constant or cosine down to `final_ratio · peak` at `total`.
+pub fn scheduled_lr(
+    schedule: LrSchedule,
+    step: usize,
+    total: usize,
+    peak: f64,
+    warmup: usize,
+    final_ratio: f64,
+) -> f64 {
+    if step < warmup || schedule == LrSchedule::Constant {
+        return learning_rate(step, peak, warmup);
+    }
+    let span = total.saturating_sub(warmup).max(1) as f64;
+    let t = ((step - warmup) as f64 / span).min(1.0);
+    let end = peak * final_ratio;
+    end + (peak - end) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+}
+
 /// Learning rate at `step` (0-based): linear warmup from `peak/(warmup+1)` to `peak`, then constant.
 pub fn learning_rate(step: usize, peak: f64, warmup: usize) -> f64 {
     if step < warmup {

@@ -8,11 +8,14 @@ use crate::checkpoint::{self, CheckpointExtras, CheckpointMeta};
 use crate::dataset::{TrainBatch, TrainingSet};
 use crate::error::{PolicyError, Result};
 use crate::model::{PolicyConfig, VlaModel};
-use crate::train::optim::{AdamW, AdamWSettings, learning_rate};
+use crate::train::optim::{AdamW, AdamWSettings, LrSchedule, scheduled_lr};
+use crate::util::model_io::{MapAction, ParamFn, PathMapper};
 use crate::util::model_io::{is_adapter_path, set_trainable};
 use crate::util::rng::{RngState, SeededRng};
-use burn::tensor::{Device, Tensor};
+use burn::module::Module;
+use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Training hyper-parameters.
@@ -40,6 +43,31 @@ pub struct TrainConfig {
     pub reg_weight: f32,
     /// Image augmentation on/off.
     pub augment: bool,
+    /// LR schedule after the warmup (constant = public code; cosine = openpi).
+    #[serde(default)]
+    pub schedule: LrSchedule,
+    /// Cosine end LR as a fraction of the peak (openpi 2.5e-6 / 2.5e-5 = 0.1).
+    #[serde(default = "default_final_lr_ratio")]
+    pub final_lr_ratio: f64,
+    /// EMA decay of the trainable weights (None = off, the PhaseLoRA PyTorch trainer; openpi's
+    /// JAX `TrainConfig` default is 0.99). Checkpoints then hold the EMA weights.
+    #[serde(default)]
+    pub ema_decay: Option<f32>,
+    /// Batches walk seeded per-epoch permutations of the steps (each step once per epoch, as a
+    /// shuffling data loader with `drop_last`) instead of sampling with replacement.
+    #[serde(default)]
+    pub epoch_shuffle: bool,
+    /// Side of the random crop of non-wrist views, as a fraction (openpi 0.95; 1.0 = no crop).
+    #[serde(default = "default_crop_scale")]
+    pub crop_scale: f32,
+}
+
+fn default_final_lr_ratio() -> f64 {
+    0.1
+}
+
+fn default_crop_scale() -> f32 {
+    0.95
 }
 
 impl Default for TrainConfig {
@@ -56,6 +84,11 @@ impl Default for TrainConfig {
             huber_delta: 0.1,
             reg_weight: 1e-5,
             augment: true,
+            schedule: LrSchedule::Constant,
+            final_lr_ratio: default_final_lr_ratio(),
+            ema_decay: None,
+            epoch_shuffle: false,
+            crop_scale: default_crop_scale(),
         }
     }
 }
@@ -110,6 +143,47 @@ pub struct Trainer {
     pub stage: String,
     /// Seed of the model/adapter init.
     pub init_seed: u64,
+    /// EMA of the trainable weights by path (with `ema_decay`).
+    pub ema: Option<BTreeMap<String, Vec<f32>>>,
+    /// Cached permutation `(epoch, order)` for `epoch_shuffle`.
+    epoch_order: Option<(usize, Vec<usize>)>,
+}
+
+/// Replaces parameters by path from host values.
+struct Overwrite<'a>(&'a BTreeMap<String, Vec<f32>>);
+
+impl ParamFn for Overwrite<'_> {
+    fn call<const D: usize>(&mut self, path: &str, value: Tensor<D>, rg: bool) -> MapAction<D> {
+        match self.0.get(path) {
+            Some(v) => {
+                let shape = value.dims();
+                MapAction::Replace(
+                    Tensor::from_data(TensorData::new(v.clone(), shape), &value.device()),
+                    rg,
+                )
+            }
+            None => MapAction::Keep,
+        }
+    }
+}
+
+/// Host copies of the trainable parameters.
+fn trainable_values(model: &VlaModel) -> BTreeMap<String, Vec<f32>> {
+    let trainable: std::collections::HashSet<String> = crate::util::model_io::list_params(model)
+        .into_iter()
+        .filter(|p| p.trainable)
+        .map(|p| p.path)
+        .collect();
+    crate::util::model_io::param_data(model)
+        .into_iter()
+        .filter(|(p, _)| trainable.contains(p))
+        .filter_map(|(p, d)| {
+            d.convert::<f32>()
+                .try_into_vec::<f32>()
+                .ok()
+                .map(|v| (p, v))
+        })
+        .collect()
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
@@ -134,7 +208,10 @@ impl Trainer {
             stage: "pretrain".into(),
             init_seed: train.seed,
             train,
-        })
+            ema: None,
+            epoch_order: None,
+        }
+        .with_ema())
     }
 
     /// Fine-tuning: `base` (loaded from a pretrained checkpoint) gets adapters; only adapters and
@@ -165,20 +242,67 @@ impl Trainer {
             stage: "finetune".into(),
             init_seed: train.seed,
             train,
-        })
+            ema: None,
+            epoch_order: None,
+        }
+        .with_ema())
+    }
+
+    /// Starts the EMA at the current weights when `ema_decay` is set.
+    fn with_ema(mut self) -> Self {
+        if self.train.ema_decay.is_some() {
+            self.ema = Some(trainable_values(&self.model));
+        }
+        self
+    }
+
+    /// The `(episode, step)` pairs of the next batch: drawn with replacement, or the next
+    /// slots of seeded per-epoch permutations (`epoch_shuffle`; a pure function of the step
+    /// count, so `--resume` needs no extra state).
+    pub fn next_batch_indices(&mut self, set: &TrainingSet) -> Vec<(usize, usize)> {
+        let n = set.index.len();
+        if !self.train.epoch_shuffle {
+            return (0..self.train.batch_size)
+                .map(|_| set.index[self.rng.below(n)])
+                .collect();
+        }
+        let start = self.step * self.train.batch_size;
+        (start..start + self.train.batch_size)
+            .map(|k| {
+                let epoch = k / n;
+                if self.epoch_order.as_ref().map(|(e, _)| *e) != Some(epoch) {
+                    let mut order: Vec<usize> = (0..n).collect();
+                    let mut rng = SeededRng::derived(self.train.seed, &format!("epoch-{epoch}"));
+                    for i in (1..n).rev() {
+                        order.swap(i, rng.below(i + 1));
+                    }
+                    self.epoch_order = Some((epoch, order));
+                }
+                let order = &self.epoch_order.as_ref().expect("set above").1;
+                set.index[order[k % n]]
+            })
+            .collect()
+    }
+
+    /// The model with the EMA weights in place of the trainable ones (the model itself when
+    /// EMA is off).
+    pub fn ema_model(&self) -> VlaModel {
+        match &self.ema {
+            Some(e) => self.model.clone().map(&mut PathMapper::new(Overwrite(e))),
+            None => self.model.clone(),
+        }
     }
 
     /// One optimizer step on a random batch of `set`.
     pub fn train_step(&mut self, set: &TrainingSet) -> Result<StepMetrics> {
-        let idx: Vec<(usize, usize)> = (0..self.train.batch_size)
-            .map(|_| set.index[self.rng.below(set.index.len())])
-            .collect();
+        let idx = self.next_batch_indices(set);
         let device = self.model.action_pos.val().device();
         let aug = self.train.augment;
-        let batch = set.batch(
+        let batch = set.batch_with_crop(
             &self.cfg,
             &idx,
             if aug { Some(&mut self.rng) } else { None },
+            self.train.crop_scale,
             &device,
         )?;
         self.step_on_batch(&batch)
@@ -188,13 +312,28 @@ impl Trainer {
     pub fn step_on_batch(&mut self, batch: &TrainBatch) -> Result<StepMetrics> {
         let parts = compute_loss(&self.model, &self.cfg, &self.train, batch, &mut self.rng);
         let grads = parts.total.backward();
-        let lr = learning_rate(self.step, self.train.lr, self.train.warmup);
+        let lr = scheduled_lr(
+            self.train.schedule,
+            self.step,
+            self.train.steps,
+            self.train.lr,
+            self.train.warmup,
+            self.train.final_lr_ratio,
+        );
         let model = self.model.clone();
         let penalty = crate::train::loss::descriptor_penalty(&self.train);
         let (model, report) = self.opt.step_with_l2(model, &grads, lr, penalty);
         let grad_norm = report.grad_norm;
         self.model = model;
         self.step += 1;
+        if let (Some(d), Some(ema)) = (self.train.ema_decay, self.ema.as_mut()) {
+            for (p, w) in trainable_values(&self.model) {
+                let e = ema.entry(p).or_insert_with(|| w.clone());
+                for (a, b) in e.iter_mut().zip(&w) {
+                    *a = d * *a + (1.0 - d) * b;
+                }
+            }
+        }
         let loss = scalar(parts.total) + report.l2_value;
         if !loss.is_finite() {
             return Err(PolicyError::config(
@@ -233,15 +372,28 @@ impl Trainer {
             rng: self.rng.state(),
             train: self.train.clone(),
         };
+        // With EMA the checkpoint's weights are the EMA (what inference uses); the raw
+        // trainable weights go with the optimizer state (`raw/<path>`) for `--resume`.
+        let mut opt_tensors = self.opt.state_tensors();
+        let model = match &self.ema {
+            Some(_) => {
+                for (p, v) in trainable_values(&self.model) {
+                    let n = v.len();
+                    opt_tensors.insert(format!("raw/{p}"), TensorData::new(v, [n]));
+                }
+                self.ema_model()
+            }
+            None => self.model.clone(),
+        };
         checkpoint::save_checkpoint(
             dir,
-            &self.model,
+            &model,
             CheckpointExtras {
                 meta: &meta,
                 norm: set_norm,
                 tokenizer: tok,
                 train_state: Some((
-                    self.opt.state_tensors(),
+                    opt_tensors,
                     serde_json::to_value(&state).unwrap_or_default(),
                 )),
             },
@@ -265,10 +417,26 @@ impl Trainer {
         };
         let mut opt = AdamW::new(state.train.adamw.clone());
         opt.steps = state.optimizer_steps;
-        opt.load_state_tensors(
-            checkpoint::load_tensors(&dir.join("optimizer.safetensors"))?,
-            device,
-        );
+        let tensors = checkpoint::load_tensors(&dir.join("optimizer.safetensors"))?;
+        let raw: BTreeMap<String, Vec<f32>> = tensors
+            .iter()
+            .filter_map(|(k, d)| {
+                let p = k.strip_prefix("raw/")?;
+                d.clone()
+                    .convert::<f32>()
+                    .try_into_vec::<f32>()
+                    .ok()
+                    .map(|v| (p.to_string(), v))
+            })
+            .collect();
+        opt.load_state_tensors(tensors, device);
+        // EMA runs: the checkpoint holds the EMA, `raw/` the weights being trained.
+        let (model, ema) = if state.train.ema_decay.is_some() && !raw.is_empty() {
+            let ema = trainable_values(&model);
+            (model.map(&mut PathMapper::new(Overwrite(&raw))), Some(ema))
+        } else {
+            (model, None)
+        };
         let rng = SeededRng::from_state(&state.rng).ok_or_else(|| PolicyError::Json {
             path: dir.join("train_state.json"),
             message: "field `rng` is malformed".into(),
@@ -282,6 +450,8 @@ impl Trainer {
             step: state.step,
             stage: meta.stage,
             init_seed: meta.init_seed,
+            ema,
+            epoch_order: None,
         })
     }
 }
