@@ -48,6 +48,9 @@ pub struct Policy {
     /// Steps of each chunk that the loop executes (`cfg.execute_steps`, 5 on LIBERO); the first
     /// `cfg.router_chunk_prefix` of them are pushed into the history.
     pub execute_steps: usize,
+    /// Scale of the initial flow noise (1 = the paper's sampling from N(0, I); 0 starts every
+    /// chunk from the same point, a deterministic policy without fresh noise per chunk).
+    pub noise_scale: f32,
     /// Host cache of the PhaseLoRA layers for the per-chunk merge (built from `model` at
     /// construction: build a new policy, not just a new `model`, after changing weights).
     merger: Option<crate::inference::merge::RouteMerger>,
@@ -124,6 +127,7 @@ impl Policy {
             tokenizer,
             history,
             execute_steps,
+            noise_scale: 1.0,
             merger,
             host_router,
             random_eval: None,

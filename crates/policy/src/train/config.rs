@@ -1,6 +1,6 @@
 //! Training hyper-parameters (paper App. A.6 defaults where the paper states them).
 
-use crate::train::optim::AdamWSettings;
+use crate::train::optim::{AdamWSettings, LrSchedule};
 use serde::{Deserialize, Serialize};
 
 /// How the flow-matching MSE is normalised in the total loss.
@@ -93,6 +93,31 @@ pub struct TrainConfig {
     /// public code's available files do not say).
     #[serde(default = "legacy_aux")]
     pub aux_reduction: AuxReduction,
+    /// LR schedule after the warmup (constant = public code; cosine = openpi).
+    #[serde(default)]
+    pub schedule: LrSchedule,
+    /// Cosine end LR as a fraction of the peak (openpi 2.5e-6 / 2.5e-5 = 0.1).
+    #[serde(default = "default_final_lr_ratio")]
+    pub final_lr_ratio: f64,
+    /// EMA decay of the trainable weights (None = off, the PhaseLoRA PyTorch trainer; openpi's
+    /// JAX `TrainConfig` default is 0.99). Checkpoints then hold the EMA weights.
+    #[serde(default)]
+    pub ema_decay: Option<f32>,
+    /// Batches walk seeded per-epoch permutations of the steps (each step once per epoch, as a
+    /// shuffling data loader with `drop_last`) instead of sampling with replacement.
+    #[serde(default)]
+    pub epoch_shuffle: bool,
+    /// Side of the random crop of non-wrist views, as a fraction (openpi 0.95; 1.0 = no crop).
+    #[serde(default = "default_crop_scale")]
+    pub crop_scale: f32,
+}
+
+fn default_final_lr_ratio() -> f64 {
+    0.1
+}
+
+fn default_crop_scale() -> f32 {
+    0.95
 }
 
 impl Default for TrainConfig {
@@ -112,6 +137,11 @@ impl Default for TrainConfig {
             flow_norm: FlowNorm::Padded32,
             supervise_both_descriptors: true,
             aux_reduction: AuxReduction::MeanOverLayers,
+            schedule: LrSchedule::Constant,
+            final_lr_ratio: default_final_lr_ratio(),
+            ema_decay: None,
+            epoch_shuffle: false,
+            crop_scale: default_crop_scale(),
         }
     }
 }
