@@ -3,3 +3,4 @@
 //! simulator, the renderer and the policy meet; none of them depends on another through here.
 
 pub mod demo;
+pub mod libero_scenes;

@@ -43,6 +43,7 @@ pub struct TabletopEnv {
     action_space: Space,
     observation_space: Space,
     renderer: Option<Box<dyn CameraRenderer>>,
+    init_states: Option<Arc<crate::world::InitStates>>,
 }
 
 /// Loads a scene file and wraps its env in a [`TimeLimit`] of the scene's `max_episode_steps`.
@@ -81,7 +82,27 @@ impl TabletopEnv {
             action_space,
             observation_space,
             renderer: None,
+            init_states: None,
         }
+    }
+
+    /// The scene's fixed initial states (loaded on first use); an error if it has none.
+    pub fn init_states(&mut self) -> Result<Arc<crate::world::InitStates>, SimError> {
+        if let Some(s) = &self.init_states {
+            return Ok(s.clone());
+        }
+        let path = self.init_state_path().ok_or_else(|| SimError::InitState {
+            path: self.scene.path.clone(),
+            reason: "the scene names no `init_states` file".into(),
+        })?;
+        let states = Arc::new(crate::world::InitStates::load(&path)?);
+        self.init_states = Some(states.clone());
+        Ok(states)
+    }
+
+    fn init_state_path(&self) -> Option<std::path::PathBuf> {
+        let rel = self.scene.spec.init_states.as_ref()?;
+        Some(self.scene.path.parent().unwrap_or(Path::new(".")).join(rel))
     }
 
     /// Attaches a camera renderer; observations then carry the scene's camera images.
@@ -200,15 +221,42 @@ impl Env for TabletopEnv {
     type Obs = Observation;
     type Error = SimError;
 
+    /// `options["init_state"] = Int(k)` puts the world into the scene's fixed initial state k
+    /// (LIBERO's `env.set_init_state(init_states[k])`); otherwise objects are placed by
+    /// sampling the scene's init regions with the seed.
     fn reset(
         &mut self,
         seed: Option<u64>,
-        _options: Option<&Info>,
+        options: Option<&Info>,
     ) -> Result<(Observation, Info), SimError> {
         if let Some(s) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
-        let world = World::new(self.scene.clone(), &self.description, &mut self.rng)?;
+        let init_state = match options.and_then(|o| o.get("init_state")) {
+            None => None,
+            Some(InfoValue::Int(k)) if *k >= 0 => Some(*k as usize),
+            Some(other) => {
+                return Err(SimError::InvalidOption {
+                    reason: format!("init_state must be a non-negative integer, got {other:?}"),
+                });
+            }
+        };
+        let mut world = World::new(self.scene.clone(), &self.description, &mut self.rng)?;
+        if let Some(k) = init_state {
+            let states = self.init_states()?;
+            let path = self.init_state_path().unwrap_or_default();
+            let state = states
+                .init_states
+                .get(k)
+                .ok_or_else(|| SimError::InitState {
+                    path: path.clone(),
+                    reason: format!(
+                        "init_state {k} out of range (the file has {})",
+                        states.init_states.len()
+                    ),
+                })?;
+            world.apply_init_state(state, &path)?;
+        }
         self.world = Some(world);
         let obs = self.observe()?;
         let mut info = Info::new();

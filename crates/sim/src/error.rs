@@ -66,6 +66,20 @@ pub enum SimError {
         /// Attempts made.
         tries: u32,
     },
+    /// A reset option was invalid.
+    #[error("invalid reset option: {reason}")]
+    InvalidOption {
+        /// What is wrong.
+        reason: String,
+    },
+    /// A fixed initial state could not be read or applied.
+    #[error("init states {}: {reason}", path.display())]
+    InitState {
+        /// The init-state file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// Rendering was requested but is not available.
     #[error("rendering: {0}")]
     Render(String),

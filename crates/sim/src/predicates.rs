@@ -2,7 +2,7 @@
 //! `shared/reference/libero.md` section 4). Positions are body origins; our object origins
 //! are their bottom centres (LIBERO's are the XML body origins, also near the bottom).
 
-use crate::scene::{FixtureKind, PredicateSpec, RegionSpec};
+use crate::scene::{FixtureKind, PredicateSpec, RegionSpec, SiteSpec, ThresholdSpec};
 use crate::world::World;
 use rapier3d::prelude::*;
 
@@ -72,7 +72,7 @@ impl World {
         let c = Vector::new(
             0.5 * (r.rect[0] + r.rect[2]),
             0.5 * (r.rect[1] + r.rect[3]),
-            top + REGION_SITE_Z,
+            r.site_z.unwrap_or(top + REGION_SITE_Z),
         );
         let h = Vector::new(
             0.5 * (r.rect[2] - r.rect[0]),
@@ -84,6 +84,9 @@ impl World {
 
     fn on_region(&self, a: Vector, r: &RegionSpec) -> bool {
         let (c, h) = self.region_site(r);
+        if r.site_z.is_some() {
+            return under(c, Rotation::IDENTITY, h, a);
+        }
         let d = a - c;
         // LIBERO `under`: h_z - 0.005 < d_z < h_z + 0.10 and |d_x| < h_x, |d_y| < h_y. The z
         // window is relative to the site centre, which sits 2 cm above the table.
@@ -93,6 +96,9 @@ impl World {
     /// Evaluates one predicate; unknown names evaluate to false (scenes are validated first).
     pub fn predicate_holds(&self, p: &PredicateSpec) -> bool {
         let arg = |i: usize| p.args.get(i).map(String::as_str).unwrap_or("");
+        if let Some(v) = self.site_or_articulated_predicate(p.predicate.as_str(), arg(0), arg(1)) {
+            return v;
+        }
         match p.predicate.as_str() {
             "on" => {
                 let Some(ia) = self.object_index(arg(0)) else {
@@ -165,8 +171,134 @@ impl World {
         }
     }
 
+    /// World pose of a site (its owner's, or its part's, frame times the site's pose).
+    pub fn site_pose(&self, s: &SiteSpec) -> Option<Pose> {
+        let local = Pose::from_parts(
+            Vector::from(s.position),
+            crate::world::rotation_wxyz(s.quat),
+        );
+        let frame = if let Some(o) = self.objects.iter().find(|o| o.name == s.owner) {
+            *self.phys.bodies[o.body].position()
+        } else {
+            let f = self.fixtures.iter().find(|f| f.name == s.owner)?;
+            match &s.part {
+                Some(j) => {
+                    *self.phys.bodies[f.parts.iter().find(|p| &p.joint == j)?.body].position()
+                }
+                None => *self.phys.bodies[f.housing].position(),
+            }
+        };
+        Some(frame * local)
+    }
+
+    /// Joint positions of a fixture's imported parts (all, or those named).
+    pub fn part_positions(&self, fixture: &str, only: Option<&str>) -> Vec<f32> {
+        self.fixtures
+            .iter()
+            .filter(|f| f.name == fixture)
+            .flat_map(|f| f.parts.iter())
+            .filter(|p| only.is_none_or(|j| j == p.joint))
+            .filter_map(|p| p.position(&self.phys.multibody_joints))
+            .collect()
+    }
+
+    /// Whether any collider of object `a` touches any body of owner `owner` (object, or a
+    /// fixture's housing and parts): robosuite's `check_contact` on contact geoms.
+    fn touches_owner(&self, a: RigidBodyHandle, owner: &str) -> bool {
+        if let Some(o) = self.objects.iter().find(|o| o.name == owner) {
+            return self.bodies_in_contact(a, o.body);
+        }
+        let Some(f) = self.fixtures.iter().find(|f| f.name == owner) else {
+            return false;
+        };
+        std::iter::once(f.housing)
+            .chain(f.parts.iter().map(|p| p.body))
+            .chain(f.articulation.as_ref().map(|x| x.body))
+            .any(|b| self.bodies_in_contact(a, b))
+    }
+
+    /// Predicates on sites (`On`, `In`, `Open`, `Close`) and on `articulated` fixtures, with
+    /// LIBERO's semantics (`object_states/base_object_states.py`); `None` when the arguments
+    /// name neither.
+    fn site_or_articulated_predicate(&self, pred: &str, a0: &str, a1: &str) -> Option<bool> {
+        let spec = &self.scene.spec;
+        let thresholds = |owner: &str| {
+            spec.fixtures
+                .iter()
+                .find(|f| f.name == owner)
+                .and_then(|f| match &f.kind {
+                    FixtureKind::Articulated {
+                        open,
+                        close,
+                        turn_on,
+                        turn_off,
+                    } => Some((*open, *close, *turn_on, *turn_off)),
+                    _ => None,
+                })
+        };
+        // any(): Open / TurnOn; all(): Close / TurnOff (LIBERO's loops over the joints).
+        let unary = |qs: &[f32],
+                     t: (
+            Option<ThresholdSpec>,
+            Option<ThresholdSpec>,
+            Option<ThresholdSpec>,
+            Option<ThresholdSpec>,
+        )| match pred {
+            "open" => t.0.is_some_and(|t| qs.iter().any(|&q| t.holds(q))),
+            "close" => t.1.is_some_and(|t| qs.iter().all(|&q| t.holds(q))),
+            "turn_on" => t.2.is_some_and(|t| qs.iter().any(|&q| t.holds(q))),
+            "turn_off" => t.3.is_some_and(|t| qs.iter().all(|&q| t.holds(q))),
+            _ => false,
+        };
+        match pred {
+            "open" | "close" | "turn_on" | "turn_off" => {
+                if let Some(s) = spec.sites.iter().find(|s| s.name == a0) {
+                    let t = thresholds(&s.owner)?;
+                    let qs = match &s.part {
+                        Some(j) => self.part_positions(&s.owner, Some(j)),
+                        None => Vec::new(),
+                    };
+                    return Some(unary(&qs, t));
+                }
+                let t = thresholds(a0)?;
+                Some(unary(&self.part_positions(a0, None), t))
+            }
+            "on" | "in" => {
+                let s = spec.sites.iter().find(|s| s.name == a1)?;
+                let i = self.object_index(a0)?;
+                let body = self.objects[i].body;
+                let p_a = self.phys.bodies[body].translation();
+                let site = self.site_pose(s)?;
+                let h = Vector::from(s.half_size);
+                Some(if pred == "on" {
+                    under(site.translation, site.rotation, h, p_a)
+                        && self.touches_owner(body, &s.owner)
+                } else {
+                    in_box(site.translation, site.rotation, h, p_a)
+                })
+            }
+            _ => None,
+        }
+    }
+
     /// The conjunction of the scene's goal predicates.
     pub fn success(&self) -> bool {
         self.scene.spec.goal.iter().all(|p| self.predicate_holds(p))
     }
+}
+
+/// LIBERO `SiteObject.under`: with `d = R_S (p_A - p_S)` (as LIBERO writes it, the site's
+/// rotation matrix applied to the offset), `h_z - 0.005 < d_z < h_z + 0.10` and `|d_x| < h_x`,
+/// `|d_y| < h_y`.
+pub(crate) fn under(c: Vector, r: Rotation, h: Vector, a: Vector) -> bool {
+    let d = r * (a - c);
+    d.x.abs() < h.x && d.y.abs() < h.y && d.z > h.z - 0.005 && d.z < h.z + 0.10
+}
+
+/// LIBERO `SiteObject.in_box`: `h' = |R_S h|`, `p_S - h' - (0, 0, 0.01) < p_A < p_S + h'`.
+pub(crate) fn in_box(c: Vector, r: Rotation, h: Vector, a: Vector) -> bool {
+    let hh = (r * h).abs();
+    let lo = c - hh - Vector::new(0.0, 0.0, 0.01);
+    let hi = c + hh;
+    a.x > lo.x && a.y > lo.y && a.z > lo.z && a.x < hi.x && a.y < hi.y && a.z < hi.z
 }

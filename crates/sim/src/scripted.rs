@@ -79,11 +79,13 @@ const GAIN: f32 = 1.0 / 0.05; // metres -> action units (0.05 m per unit)
 const TOLERANCE: f32 = 0.006;
 
 impl PickPlace {
-    /// A script for the scene's first `on` goal, or `None` when there is none.
+    /// A script for the scene's first `on` goal, or `None` when there is none (or when the
+    /// object is an imported compound, which this script does not know how to grasp).
     pub fn for_scene(scene: &SceneFile) -> Option<Self> {
         let goal = scene.goal.iter().find(|g| g.predicate == "on")?;
         let object = scene.objects.iter().find(|o| o.name == goal.args[0])?;
         let (grasp_offset, grasp_height) = match object.shape {
+            ShapeSpec::Compound {} => return None,
             // Grasp a bowl by its wall: fingers close along world y, so straddle the wall at -y.
             ShapeSpec::Bowl {
                 radius,
@@ -103,6 +105,7 @@ impl PickPlace {
                 ShapeSpec::Box { size } => size[2],
                 ShapeSpec::Cylinder { height, .. } | ShapeSpec::Bowl { height, .. } => height,
                 ShapeSpec::Sphere { radius } => 2.0 * radius,
+                ShapeSpec::Compound {} => 0.0,
             })
             .unwrap_or(0.0);
         Some(Self {

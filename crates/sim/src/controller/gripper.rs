@@ -46,6 +46,16 @@ impl GripperController {
         let t = 0.5 * (self.current + 1.0);
         self.open + (self.closed - self.open) * t
     }
+
+    /// Sets the command so that its finger target is `opening` (m, clamped to the travel):
+    /// used when a fixed initial state sets the fingers.
+    pub fn set_from_opening(&mut self, opening: f32) {
+        let span = self.closed - self.open;
+        if span.abs() > f32::EPSILON {
+            let t = ((opening - self.open) / span).clamp(0.0, 1.0);
+            self.current = 2.0 * t - 1.0;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -59,6 +59,8 @@ pub fn inscribed_radius(shape: &ShapeSpec) -> f32 {
         ShapeSpec::Cylinder { radius, .. }
         | ShapeSpec::Sphere { radius }
         | ShapeSpec::Bowl { radius, .. } => *radius,
+        // Imported objects: LIBERO's regions are disjoint, no footprint test.
+        ShapeSpec::Compound {} => 0.0,
     }
 }
 
@@ -73,6 +75,7 @@ pub(crate) fn shape_numbers(shape: &ShapeSpec) -> Vec<f32> {
             wall,
             ..
         } => vec![*radius, *height, *wall],
+        ShapeSpec::Compound {} => Vec::new(),
     }
 }
 

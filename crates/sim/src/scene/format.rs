@@ -40,6 +40,16 @@ pub struct SceneFile {
     /// Cameras (rendered by the render crate when present).
     #[serde(default)]
     pub cameras: Vec<CameraSpec>,
+    /// Sites of objects and fixtures used as regions (imported LIBERO scenes).
+    #[serde(default)]
+    pub sites: Vec<SiteSpec>,
+    /// Source task name (imported scenes: the BDDL file stem).
+    #[serde(default)]
+    pub task: String,
+    /// Fixed initial states (LIBERO's exported JSON), relative to the scene file's folder;
+    /// selected with `reset(seed, {"init_state": k})`.
+    #[serde(default)]
+    pub init_states: Option<String>,
 }
 
 /// Robot placement and initial configuration.
@@ -114,6 +124,9 @@ pub enum ShapeSpec {
         /// Radius (m).
         radius: f32,
     },
+    /// The object's `geoms` (MuJoCo primitives in the object frame, which is then the
+    /// object's LIBERO root-body frame rather than its bottom centre).
+    Compound {},
     /// An open bowl: a disc bottom plus `segments` wall boxes on a circle (LIBERO's
     /// bowls are box compounds too).
     Bowl {
@@ -155,6 +168,156 @@ pub struct ObjectSpec {
     pub friction: f32,
     /// Colour.
     pub color: [f32; 3],
+    /// Geoms of a `compound` shape.
+    #[serde(default)]
+    pub geoms: Vec<GeomSpec>,
+    /// World position where LIBERO spawns the object (imported scenes): seeded resets keep
+    /// its height and orientation and sample x, y (and yaw) in the init region.
+    #[serde(default)]
+    pub spawn_position: Option<[f32; 3]>,
+    /// Spawn orientation (w, x, y, z).
+    #[serde(default)]
+    pub spawn_quat: Option<[f32; 4]>,
+}
+
+/// A primitive of a compound, in MuJoCo's conventions: `size` holds half sizes (box: 3 half
+/// extents; sphere: radius; cylinder and capsule: radius and half length along local z).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeomSpec {
+    /// Primitive type.
+    #[serde(rename = "type")]
+    pub kind: GeomKind,
+    /// Position in the owner frame (m).
+    #[serde(default)]
+    pub pos: [f32; 3],
+    /// Orientation in the owner frame (w, x, y, z).
+    #[serde(default = "identity_quat")]
+    pub quat: [f32; 4],
+    /// Half sizes (see the type).
+    #[serde(default)]
+    pub size: Vec<f32>,
+    /// Hull points (m), in the geom frame given by `pos` and `quat`.
+    #[serde(default)]
+    pub points: Vec<[f32; 3]>,
+}
+
+/// Primitive types of [`GeomSpec`].
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum GeomKind {
+    /// Box.
+    Box,
+    /// Sphere.
+    Sphere,
+    /// Cylinder.
+    Cylinder,
+    /// Capsule.
+    Capsule,
+    /// Convex hull of `points`.
+    Hull,
+}
+
+pub(crate) fn identity_quat() -> [f32; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+
+/// A joint-position test (LIBERO's articulation thresholds).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ThresholdSpec {
+    /// `lt` (q < value), `gt` (q > value) or `ge` (q >= value).
+    pub op: ThresholdOp,
+    /// Threshold (m or rad).
+    pub value: f32,
+}
+
+/// Comparison of a [`ThresholdSpec`].
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ThresholdOp {
+    /// Less than.
+    Lt,
+    /// Greater than.
+    Gt,
+    /// Greater or equal.
+    Ge,
+}
+
+impl ThresholdSpec {
+    /// Whether joint position `q` passes.
+    pub fn holds(&self, q: f32) -> bool {
+        match self.op {
+            ThresholdOp::Lt => q < self.value,
+            ThresholdOp::Gt => q > self.value,
+            ThresholdOp::Ge => q >= self.value,
+        }
+    }
+}
+
+/// Joint type of a moving part.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JointType {
+    /// Revolute.
+    Hinge,
+    /// Prismatic.
+    Slide,
+}
+
+/// A moving part of an `articulated` fixture: a body on one hinge or slide joint to the
+/// housing (MuJoCo's joint conventions: position 0 at the body's frame as written).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PartSpec {
+    /// Joint name; fixed initial states key it `<fixture>_<joint>`.
+    pub joint: String,
+    /// Hinge or slide.
+    #[serde(rename = "type")]
+    pub kind: JointType,
+    /// Part frame in the fixture frame at q = 0.
+    pub frame_position: [f32; 3],
+    /// Part frame orientation (w, x, y, z).
+    #[serde(default = "identity_quat")]
+    pub frame_quat: [f32; 4],
+    /// Joint axis in the part frame.
+    pub axis: [f32; 3],
+    /// Joint anchor in the part frame.
+    #[serde(default)]
+    pub anchor: [f32; 3],
+    /// Joint range (m or rad).
+    pub range: [f32; 2],
+    /// Joint damping.
+    #[serde(default)]
+    pub damping: f32,
+    /// Part mass (kg).
+    pub mass: f32,
+    /// Joint position at a seeded reset.
+    #[serde(default)]
+    pub initial: f32,
+    /// Collision geoms in the part frame.
+    #[serde(default)]
+    pub geoms: Vec<GeomSpec>,
+}
+
+/// A box site of an object or fixture used as a region (LIBERO `SiteObject`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SiteSpec {
+    /// Full name (`wooden_cabinet_1_top_region`).
+    pub name: String,
+    /// Owning object or fixture.
+    pub owner: String,
+    /// The moving part (joint name) the site rides on, if any.
+    #[serde(default)]
+    pub part: Option<String>,
+    /// Position in the owner (or part) frame.
+    pub position: [f32; 3],
+    /// Orientation (w, x, y, z).
+    #[serde(default = "identity_quat")]
+    pub quat: [f32; 4],
+    /// Half extents.
+    pub half_size: [f32; 3],
 }
 
 fn default_object_friction() -> f32 {
@@ -205,6 +368,23 @@ pub enum FixtureKind {
         /// Angle below which `TurnOff` holds (rad).
         off_threshold: f32,
     },
+    /// The fixture's `parts` (hinges and slides, LIBERO's MJCF joints), with LIBERO's
+    /// predicate thresholds on their joint positions: `Open` / `TurnOn` hold if any joint of
+    /// the site's part (or of the fixture) passes, `Close` / `TurnOff` if all do.
+    Articulated {
+        /// `Open` test.
+        #[serde(default)]
+        open: Option<ThresholdSpec>,
+        /// `Close` test.
+        #[serde(default)]
+        close: Option<ThresholdSpec>,
+        /// `TurnOn` test.
+        #[serde(default)]
+        turn_on: Option<ThresholdSpec>,
+        /// `TurnOff` test.
+        #[serde(default)]
+        turn_off: Option<ThresholdSpec>,
+    },
 }
 
 /// A fixture: static boxes, optionally with an articulation.
@@ -219,7 +399,14 @@ pub struct FixtureSpec {
     #[serde(default)]
     pub yaw: f32,
     /// Housing boxes: (centre in the fixture frame, full size).
+    #[serde(default)]
     pub boxes: Vec<FixtureBox>,
+    /// Housing geoms (MuJoCo primitives in the fixture frame).
+    #[serde(default)]
+    pub geoms: Vec<GeomSpec>,
+    /// Moving parts of an `articulated` fixture.
+    #[serde(default)]
+    pub parts: Vec<PartSpec>,
     /// What moves.
     pub kind: FixtureKind,
     /// Colour.
@@ -247,9 +434,14 @@ pub struct RegionSpec {
     /// Yaw range sampled for objects placed here (rad).
     #[serde(default)]
     pub yaw: [f32; 2],
+    /// World z of the region's site centre (LIBERO `TargetZone`); default: 2 cm above the
+    /// table top.
+    #[serde(default)]
+    pub site_z: Option<f32>,
 }
 
-/// Where an object starts: in a region, or on top of another object.
+/// Where an object starts: in a region, on top of another object, or (neither given) at its
+/// `spawn_position`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitSpec {

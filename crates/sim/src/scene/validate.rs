@@ -56,6 +56,27 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
         positive(&format!("objects[{i}].mass"), &[o.mass], sec)?;
         positive(&format!("objects[{i}].friction"), &[o.friction], sec)?;
         finite(&format!("objects[{i}].color"), &o.color, sec)?;
+        if matches!(o.shape, ShapeSpec::Compound {}) == o.geoms.is_empty() {
+            return Err(issue(
+                format!("objects[{i}].geoms"),
+                "a `compound` shape needs geoms, other shapes take none",
+                sec,
+                Some(&o.name),
+            ));
+        }
+        for (j, g) in o.geoms.iter().enumerate() {
+            check_geom(&format!("objects[{i}].geoms[{j}]"), g, sec)?;
+        }
+        finite(
+            &format!("objects[{i}].spawn_position"),
+            &o.spawn_position.unwrap_or_default(),
+            sec,
+        )?;
+        finite(
+            &format!("objects[{i}].spawn_quat"),
+            &o.spawn_quat.unwrap_or([1.0, 0.0, 0.0, 0.0]),
+            sec,
+        )?;
         if let ShapeSpec::Bowl {
             radius,
             height,
@@ -89,8 +110,56 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
             finite(&format!("fixtures[{i}].boxes[{j}].center"), &b.center, sec)?;
             positive(&format!("fixtures[{i}].boxes[{j}].size"), &b.size, sec)?;
         }
+        for (j, g) in f.geoms.iter().enumerate() {
+            check_geom(&format!("fixtures[{i}].geoms[{j}]"), g, sec)?;
+        }
+        let mut joints = BTreeSet::new();
+        for (j, p) in f.parts.iter().enumerate() {
+            let field = format!("fixtures[{i}].parts[{j}]");
+            if !joints.insert(p.joint.as_str()) {
+                return Err(issue(
+                    format!("{field}.joint"),
+                    format!("duplicate joint {:?}", p.joint),
+                    sec,
+                    Some(&p.joint),
+                ));
+            }
+            finite(&format!("{field}.frame_position"), &p.frame_position, sec)?;
+            finite(&format!("{field}.frame_quat"), &p.frame_quat, sec)?;
+            finite(&format!("{field}.axis"), &p.axis, sec)?;
+            finite(&format!("{field}.anchor"), &p.anchor, sec)?;
+            finite(
+                &format!("{field}.range"),
+                &[p.range[0], p.range[1], p.damping, p.initial],
+                sec,
+            )?;
+            positive(&format!("{field}.mass"), &[p.mass], sec)?;
+            if p.range[0] >= p.range[1]
+                || p.initial < p.range[0]
+                || p.initial > p.range[1]
+                || p.damping < 0.0
+            {
+                return Err(issue(
+                    format!("{field}.range"),
+                    "need range[0] < range[1], initial within range, damping >= 0",
+                    sec,
+                    Some(&p.joint),
+                ));
+            }
+            for (k, g) in p.geoms.iter().enumerate() {
+                check_geom(&format!("{field}.geoms[{k}]"), g, sec)?;
+            }
+        }
+        if !f.parts.is_empty() && !matches!(f.kind, FixtureKind::Articulated { .. }) {
+            return Err(issue(
+                format!("fixtures[{i}].parts"),
+                "parts need kind = { type = \"articulated\" }",
+                sec,
+                Some(&f.name),
+            ));
+        }
         match &f.kind {
-            FixtureKind::Static => {}
+            FixtureKind::Static | FixtureKind::Articulated { .. } => {}
             FixtureKind::Drawer {
                 drawer_size,
                 drawer_offset,
@@ -216,7 +285,12 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
                 Some(&e.object),
             ));
         }
+        let has_spawn = s
+            .objects
+            .iter()
+            .any(|o| o.name == e.object && o.spawn_position.is_some());
         match (&e.region, &e.on) {
+            (None, None) if has_spawn => {}
             (Some(r), None) if !regions.contains(r.as_str()) => {
                 return Err(issue(
                     format!("{field}.region"),
@@ -311,5 +385,72 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
         }
     }
 
-    validate_goal_and_cameras(s, &names, &regions, &fixtures)
+    let mut site_names = regions.clone();
+    for (i, x) in s.sites.iter().enumerate() {
+        let sec = "[[sites]]";
+        if !site_names.insert(x.name.as_str()) {
+            return Err(issue(
+                format!("sites[{i}].name"),
+                format!("duplicate region or site {:?}", x.name),
+                sec,
+                Some(&x.name),
+            ));
+        }
+        let owner_fixture = s.fixtures.iter().find(|f| f.name == x.owner);
+        if !names.contains(x.owner.as_str()) && owner_fixture.is_none() {
+            return Err(issue(
+                format!("sites[{i}].owner"),
+                format!("unknown object or fixture {:?}", x.owner),
+                sec,
+                Some(&x.owner),
+            ));
+        }
+        if let Some(j) = &x.part
+            && !owner_fixture.is_some_and(|f| f.parts.iter().any(|p| &p.joint == j))
+        {
+            return Err(issue(
+                format!("sites[{i}].part"),
+                format!("{:?} has no part {j:?}", x.owner),
+                sec,
+                Some(j),
+            ));
+        }
+        finite(&format!("sites[{i}].position"), &x.position, sec)?;
+        finite(&format!("sites[{i}].quat"), &x.quat, sec)?;
+        positive(&format!("sites[{i}].half_size"), &x.half_size, sec)?;
+    }
+    validate_goal_and_cameras(s, &names, &site_names, &fixtures)
+}
+
+fn check_geom(field: &str, g: &GeomSpec, sec: &str) -> Result<(), Issue> {
+    finite(&format!("{field}.pos"), &g.pos, sec)?;
+    finite(&format!("{field}.quat"), &g.quat, sec)?;
+    let need = match g.kind {
+        GeomKind::Box => 3,
+        GeomKind::Sphere => 1,
+        GeomKind::Cylinder | GeomKind::Capsule => 2,
+        GeomKind::Hull => 0,
+    };
+    if g.size.len() != need {
+        return Err(issue(
+            format!("{field}.size"),
+            format!("{:?} takes {need} half sizes, got {}", g.kind, g.size.len()),
+            sec,
+            Some("size"),
+        ));
+    }
+    positive(&format!("{field}.size"), &g.size, sec)?;
+    if g.kind == GeomKind::Hull && g.points.len() < 4 {
+        return Err(issue(
+            format!("{field}.points"),
+            "a hull needs at least 4 points",
+            sec,
+            Some("points"),
+        ));
+    }
+    finite(
+        &format!("{field}.points"),
+        &g.points.iter().flatten().copied().collect::<Vec<_>>(),
+        sec,
+    )
 }

@@ -64,11 +64,18 @@ pub(crate) fn validate_goal_and_cameras(
                 }
             }
             _ => {
-                let f = s.fixtures.iter().find(|f| f.name == p.args[0]);
+                // A site of an articulated fixture names that fixture's part.
+                let owner = s
+                    .sites
+                    .iter()
+                    .find(|x| x.name == p.args[0])
+                    .map_or(p.args[0].as_str(), |x| x.owner.as_str());
+                let f = s.fixtures.iter().find(|f| f.name == owner);
                 let kind_ok = matches!(
                     (p.predicate.as_str(), f.map(|f| &f.kind)),
                     ("open" | "close", Some(FixtureKind::Drawer { .. }))
                         | ("turn_on" | "turn_off", Some(FixtureKind::Knob { .. }))
+                        | (_, Some(FixtureKind::Articulated { .. }))
                 );
                 if !kind_ok {
                     return Err(issue(

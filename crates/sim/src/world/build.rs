@@ -33,7 +33,10 @@ pub(crate) fn table(world: &mut PhysicsWorld, t: &TableSpec) -> ColliderHandle {
         .insert_with_parent(c, body, &mut world.bodies)
 }
 
-fn attach_parts(
+/// Friction of imported (MJCF) fixture geoms: LIBERO's assets all use `friction="0.95 ..."`.
+pub(crate) const IMPORTED_FRICTION: f32 = 0.95;
+
+pub(crate) fn attach_parts(
     world: &mut PhysicsWorld,
     body: RigidBodyHandle,
     parts: Vec<Part>,
@@ -75,7 +78,7 @@ pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) ->
     let colliders = attach_parts(
         world,
         body,
-        parts(&spec.shape),
+        parts(&spec.shape, &spec.geoms),
         spec.mass,
         spec.friction,
         spec.color,
@@ -89,7 +92,7 @@ pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) ->
 
 /// Adds a one-joint multibody rooted at the fixed housing, without contacts between the
 /// housing and its moving part (they touch by design: a drawer in its slot, a knob on its base).
-fn insert_articulation(
+pub(crate) fn insert_articulation(
     world: &mut PhysicsWorld,
     housing: RigidBodyHandle,
     body: RigidBodyHandle,
@@ -117,6 +120,18 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
     );
     let housing = world.bodies.insert(RigidBodyBuilder::fixed().pose(frame));
     let mut colliders = Vec::new();
+    for part in spec.geoms.iter().filter_map(super::shapes::geom_part) {
+        let c = part
+            .builder
+            .friction(IMPORTED_FRICTION)
+            .collision_groups(world_groups())
+            .user_data(pack_color(spec.color));
+        colliders.push(
+            world
+                .colliders
+                .insert_with_parent(c, housing, &mut world.bodies),
+        );
+    }
     for b in &spec.boxes {
         let c = ColliderBuilder::cuboid(0.5 * b.size[0], 0.5 * b.size[1], 0.5 * b.size[2])
             .translation(Vector::from(b.center))
@@ -129,8 +144,17 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
                 .insert_with_parent(c, housing, &mut world.bodies),
         );
     }
+    let mut parts = Vec::new();
     let articulation = match &spec.kind {
         FixtureKind::Static => None,
+        FixtureKind::Articulated { .. } => {
+            for p in &spec.parts {
+                let (body, cs) = super::articulated::part(world, housing, frame, p, spec.color);
+                colliders.extend(cs);
+                parts.push(body);
+            }
+            None
+        }
         FixtureKind::Drawer {
             drawer_size: s,
             drawer_offset,
@@ -214,5 +238,6 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
         housing,
         colliders,
         articulation,
+        parts,
     }
 }

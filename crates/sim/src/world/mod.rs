@@ -1,12 +1,17 @@
 //! The physical world of one scene: Rapier bodies for the table, fixtures, objects and the
 //! Piper, stepped at 500 Hz under the OSC_POSE controller at 20 Hz.
 
+mod articulated;
 mod build;
+mod init_state;
 mod placement;
 mod shapes;
 mod tools;
 
+pub use articulated::PartBody;
 pub(crate) use build::{ROBOT_GROUP, WORLD_GROUP};
+pub use init_state::{InitState, InitStates, StatePose};
+pub(crate) use shapes::rotation_wxyz;
 
 use crate::controller::{GripperController, OscConfig, OscPose};
 use crate::error::SimError;
@@ -58,8 +63,10 @@ pub struct FixtureBody {
     pub housing: RigidBodyHandle,
     /// All colliders, housing and moving part.
     pub colliders: Vec<ColliderHandle>,
-    /// The articulation, if any.
+    /// The articulation, if any (hand-written drawer and knob kinds).
     pub articulation: Option<Articulation>,
+    /// Moving parts of an imported (`articulated`) fixture.
+    pub parts: Vec<PartBody>,
 }
 
 /// What happened during one control step.
@@ -281,7 +288,7 @@ impl World {
         )
     }
 
-    fn set_finger_target(&mut self, target: f32) {
+    pub(crate) fn set_finger_target(&mut self, target: f32) {
         self.finger_target = target;
         for &fi in &self.robot.fingers {
             let joint = &self.robot.loaded.joints[fi];

@@ -1,7 +1,7 @@
 //! Seeded sampling of initial object poses from the scene's init regions (LIBERO's
 //! `UniformRandomSampler` on table regions, `ObjectBasedSampler` for "on another object").
 
-use super::shapes::top_height;
+use super::shapes::{rotation_wxyz, top_height};
 use crate::error::SimError;
 use crate::scene::{SceneFile, validate_inscribed_radius};
 use rand::Rng;
@@ -50,6 +50,7 @@ pub(crate) fn sample<R: Rng>(scene: &SceneFile, rng: &mut R) -> Result<Vec<Pose>
             } else {
                 region.yaw[0]
             };
+            let spawn = spawn_pose(&scene.objects[i]);
             let free = poses.iter().enumerate().all(|(j, p)| match p {
                 Some(p) => {
                     let r_j = validate_inscribed_radius(&scene.objects[j].shape);
@@ -59,6 +60,15 @@ pub(crate) fn sample<R: Rng>(scene: &SceneFile, rng: &mut R) -> Result<Vec<Pose>
                 None => true,
             });
             if free {
+                // Imported objects keep LIBERO's spawn height and orientation; the region's yaw
+                // range turns them about world z around its middle.
+                if let Some(sp) = spawn {
+                    let turn = yaw - 0.5 * (region.yaw[0] + region.yaw[1]);
+                    break Pose::from_parts(
+                        Vector::new(x, y, sp.translation.z),
+                        Rotation::from_axis_angle(Vector::Z, turn) * sp.rotation,
+                    );
+                }
                 break Pose::from_parts(
                     Vector::new(x, y, top + DROP_CLEARANCE),
                     Rotation::from_axis_angle(Vector::Z, yaw),
@@ -74,6 +84,15 @@ pub(crate) fn sample<R: Rng>(scene: &SceneFile, rng: &mut R) -> Result<Vec<Pose>
         };
         poses[i] = Some(pose);
     }
+    // Objects with neither a region nor a support start at their spawn pose.
+    for e in scene
+        .init
+        .iter()
+        .filter(|e| e.region.is_none() && e.on.is_none())
+    {
+        let i = index(&e.object);
+        poses[i] = spawn_pose(&scene.objects[i]);
+    }
     // Stacked objects: repeatedly place those whose support is placed (validation rules out cycles).
     while poses.iter().any(Option::is_none) {
         for e in scene.init.iter().filter(|e| e.on.is_some()) {
@@ -82,7 +101,14 @@ pub(crate) fn sample<R: Rng>(scene: &SceneFile, rng: &mut R) -> Result<Vec<Pose>
             if poses[i].is_some() {
                 continue;
             }
-            if let Some(base) = poses[s] {
+            if let Some(base) = poses[s]
+                && let Some(sp) = spawn_pose(&scene.objects[i])
+            {
+                poses[i] = Some(Pose::from_parts(
+                    Vector::new(base.translation.x, base.translation.y, sp.translation.z),
+                    sp.rotation,
+                ));
+            } else if let Some(base) = poses[s] {
                 let z = base.translation.z + top_height(&scene.objects[s].shape) + DROP_CLEARANCE;
                 poses[i] = Some(Pose::from_parts(
                     Vector::new(base.translation.x, base.translation.y, z),
@@ -92,4 +118,11 @@ pub(crate) fn sample<R: Rng>(scene: &SceneFile, rng: &mut R) -> Result<Vec<Pose>
         }
     }
     Ok(poses.into_iter().map(|p| p.expect("all placed")).collect())
+}
+
+/// LIBERO's spawn pose of an imported object.
+pub(crate) fn spawn_pose(o: &crate::scene::ObjectSpec) -> Option<Pose> {
+    let p = o.spawn_position?;
+    let q = o.spawn_quat.unwrap_or([1.0, 0.0, 0.0, 0.0]);
+    Some(Pose::from_parts(Vector::from(p), rotation_wxyz(q)))
 }

@@ -1,7 +1,7 @@
 //! Scene shapes -> Rapier colliders. Every object is a compound of primitives whose local frame
 //! has its origin at the bottom centre of the object (so placing at a support height is exact).
 
-use crate::scene::ShapeSpec;
+use crate::scene::{GeomKind, GeomSpec, ShapeSpec};
 use rapier3d::prelude::*;
 
 /// One primitive of a compound: a collider builder and its volume (m^3), used to split the
@@ -23,9 +23,66 @@ fn upright_cylinder(radius: f32, height: f32, z_center: f32) -> Part {
     }
 }
 
-/// The primitives of a shape, in the object's bottom-centred frame.
-pub(crate) fn parts(shape: &ShapeSpec) -> Vec<Part> {
+/// A MuJoCo quaternion (w, x, y, z) as a rotation.
+pub(crate) fn rotation_wxyz(q: [f32; 4]) -> Rotation {
+    Rotation::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
+}
+
+/// One MuJoCo primitive as a Rapier collider part, placed in its owner's frame. Cylinders and
+/// capsules run along local z in MuJoCo, along y in Rapier (cylinders) hence the turn.
+pub(crate) fn geom_part(g: &GeomSpec) -> Option<Part> {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let pose = Pose::from_parts(Vector::from(g.pos), rotation_wxyz(g.quat));
+    let s = |i: usize| g.size.get(i).copied().unwrap_or(0.0);
+    let (builder, volume) = match g.kind {
+        GeomKind::Box => (
+            ColliderBuilder::cuboid(s(0), s(1), s(2)).position(pose),
+            8.0 * s(0) * s(1) * s(2),
+        ),
+        GeomKind::Sphere => (
+            ColliderBuilder::ball(s(0)).position(pose),
+            4.0 / 3.0 * PI * s(0).powi(3),
+        ),
+        GeomKind::Cylinder => (
+            ColliderBuilder::cylinder(s(1), s(0)).position(
+                pose * Pose::from_parts(
+                    Vector::ZERO,
+                    Rotation::from_axis_angle(Vector::X, FRAC_PI_2),
+                ),
+            ),
+            PI * s(0) * s(0) * 2.0 * s(1),
+        ),
+        GeomKind::Capsule => (
+            ColliderBuilder::capsule_z(s(1), s(0)).position(pose),
+            PI * s(0) * s(0) * 2.0 * s(1) + 4.0 / 3.0 * PI * s(0).powi(3),
+        ),
+        GeomKind::Hull => {
+            let pts: Vec<Vector> = g.points.iter().map(|p| Vector::from(*p)).collect();
+            let (lo, hi) = pts.iter().fold(
+                (
+                    Vector::splat(f32::INFINITY),
+                    Vector::splat(f32::NEG_INFINITY),
+                ),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            );
+            let d = hi - lo;
+            (
+                ColliderBuilder::convex_hull(&pts)?.position(pose),
+                d.x * d.y * d.z,
+            )
+        }
+    };
+    Some(Part {
+        builder,
+        volume: volume.max(1e-12),
+    })
+}
+
+/// The primitives of a shape, in the object's bottom-centred frame (compounds: in the frame
+/// their geoms are written in).
+pub(crate) fn parts(shape: &ShapeSpec, geoms: &[GeomSpec]) -> Vec<Part> {
     match *shape {
+        ShapeSpec::Compound {} => geoms.iter().filter_map(geom_part).collect(),
         ShapeSpec::Box { size } => vec![Part {
             builder: ColliderBuilder::cuboid(0.5 * size[0], 0.5 * size[1], 0.5 * size[2])
                 .translation(Vector::new(0.0, 0.0, 0.5 * size[2])),
@@ -73,5 +130,6 @@ pub(crate) fn top_height(shape: &ShapeSpec) -> f32 {
         ShapeSpec::Cylinder { height, .. } => height,
         ShapeSpec::Sphere { radius } => 2.0 * radius,
         ShapeSpec::Bowl { height, .. } => height,
+        ShapeSpec::Compound {} => 0.0,
     }
 }
