@@ -68,7 +68,158 @@ impl InitStates {
     }
 }
 
+/// Deepest penetration (m) below which a sunk object is left alone.
+const LIFT_TOLERANCE: f32 = 2e-4;
+
 impl World {
+    /// Raises every free object out of the fixed bodies (table, fixture housings) it was
+    /// placed into, straight up. LIBERO's sampler places objects by an un-rotated bottom-site
+    /// offset, so some of its fixed states sink tall objects (ketchup, milk, salad dressing)
+    /// 3-4 cm into their support; MuJoCo's soft contacts push them up during the first wait
+    /// steps, while Rapier's depenetration would also push them sideways (measured: 15 mm).
+    /// Returns the largest lift applied (m).
+    pub fn lift_out_of_supports(&mut self) -> f32 {
+        use rapier3d::parry::query::contact;
+        let mut largest = 0.0f32;
+        for o in self.objects.clone() {
+            for _ in 0..4 {
+                let mut lift = 0.0f32;
+                for &c in self.phys.bodies[o.body].colliders() {
+                    let a = &self.phys.colliders[c];
+                    let aabb = a.compute_aabb();
+                    for (_, b) in self.phys.colliders.iter() {
+                        let Some(pb) = b.parent() else { continue };
+                        if self.phys.bodies[pb].is_dynamic() || !aabb.intersects(&b.compute_aabb())
+                        {
+                            continue;
+                        }
+                        if let Ok(Some(k)) =
+                            contact(a.position(), a.shape(), b.position(), b.shape(), 0.0)
+                            && k.dist < -LIFT_TOLERANCE
+                            && k.normal1.z < -0.5
+                        {
+                            lift = lift.max(-k.dist / -k.normal1.z);
+                        }
+                    }
+                }
+                if lift <= 0.0 {
+                    break;
+                }
+                largest = largest.max(lift);
+                self.translate_object(o.body, Vector::new(0.0, 0.0, lift));
+            }
+        }
+        largest
+    }
+
+    /// Lowers every free object straight down until it touches what is below it (the table,
+    /// fixtures, their parts, or objects already lowered), lowest objects first. LIBERO spawns
+    /// objects up to 16 cm above their support and lets MuJoCo drop them during its 10 wait
+    /// steps; MuJoCo's soft contacts absorb those impacts, Rapier's make light compound objects
+    /// bounce and tip over (measured: a mug tipped 64 deg in libero_10[9]), so the drop is done
+    /// kinematically. Returns the largest drop (m).
+    pub fn drop_onto_supports(&mut self) -> f32 {
+        use rapier3d::parry::query::{ShapeCastOptions, cast_shapes};
+        // Shapes already touching or overlapping (LIBERO's states have a few sub-millimetre
+        // overlaps) do not block a drop whose motion separates them.
+        let options = ShapeCastOptions {
+            max_time_of_impact: 0.3,
+            target_distance: 0.0,
+            stop_at_penetration: false,
+            compute_impact_geometry_on_penetration: false,
+        };
+        let robot: Vec<RigidBodyHandle> = self.robot.loaded.links.iter().map(|l| l.body).collect();
+        let mut dropped = vec![0.0f32; self.objects.len()];
+        // Passes until nothing moves: an object resting on another follows it down.
+        for _ in 0..8 {
+            let mut order: Vec<(f32, usize)> = self
+                .objects
+                .iter()
+                .enumerate()
+                .map(|(i, o)| {
+                    let z = self.phys.bodies[o.body]
+                        .colliders()
+                        .iter()
+                        .map(|&c| self.phys.colliders[c].compute_aabb().mins.z)
+                        .fold(f32::INFINITY, f32::min);
+                    (z, i)
+                })
+                .collect();
+            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut moved = false;
+            for (_, i) in order {
+                let body = self.objects[i].body;
+                let mut toi = f32::INFINITY;
+                for &c in self.phys.bodies[body].colliders() {
+                    let a = &self.phys.colliders[c];
+                    let mut reach = a.compute_aabb();
+                    reach.mins.z -= options.max_time_of_impact;
+                    for (_, b) in self.phys.colliders.iter() {
+                        let Some(pb) = b.parent() else { continue };
+                        if pb == body || robot.contains(&pb) || !reach.intersects(&b.compute_aabb())
+                        {
+                            continue;
+                        }
+                        if let Ok(Some(hit)) = cast_shapes(
+                            a.position(),
+                            -Vector::Z,
+                            a.shape(),
+                            b.position(),
+                            Vector::ZERO,
+                            b.shape(),
+                            options,
+                        ) {
+                            toi = toi.min(hit.time_of_impact);
+                        }
+                    }
+                }
+                if toi.is_finite() && toi > 1e-4 {
+                    dropped[i] += toi;
+                    moved = true;
+                    self.translate_object(body, Vector::new(0.0, 0.0, -toi));
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        dropped.into_iter().fold(0.0, f32::max)
+    }
+
+    /// Puts every collider at its body's current pose (Rapier does this at the next step;
+    /// the geometric queries of a state change need it now).
+    fn sync_colliders(&mut self) {
+        let handles: Vec<ColliderHandle> = self.phys.colliders.iter().map(|(h, _)| h).collect();
+        for h in handles {
+            let Some(parent) = self.phys.colliders[h].parent() else {
+                continue;
+            };
+            let pose = *self.phys.bodies[parent].position();
+            if let Some(col) = self.phys.colliders.get_mut(h)
+                && let Some(rel) = col.position_wrt_parent().copied()
+            {
+                col.set_position(pose * rel);
+            }
+        }
+    }
+
+    /// Moves a free object's body and its colliders (so that later queries see the move).
+    fn translate_object(&mut self, body: RigidBodyHandle, d: Vector) {
+        if let Some(b) = self.phys.bodies.get_mut(body) {
+            let mut p = *b.position();
+            p.translation += d;
+            b.set_position(p, true);
+        }
+        let pose = *self.phys.bodies[body].position();
+        for &c in self.phys.bodies[body].colliders().to_vec().iter() {
+            if let Some(col) = self.phys.colliders.get_mut(c)
+                && let Some(rel) = col.position_wrt_parent().copied()
+            {
+                col.set_position(pose * rel);
+            }
+        }
+    }
+
     /// Puts the world into a fixed initial state: object, fixture and joint poses, the arm and
     /// fingers; velocities zero; the controller then holds the new pose (the nullspace posture
     /// stays the scene's initial joints, as robosuite's stays `init_qpos`). Errors name what the
@@ -108,6 +259,9 @@ impl World {
                 );
             }
         }
+        self.sync_colliders();
+        self.lift_out_of_supports();
+        self.drop_onto_supports();
         let arm: Vec<String> = self
             .robot
             .arm
@@ -136,8 +290,6 @@ impl World {
             &mut self.phys.multibody_joints,
             &q,
         );
-        // Contacts for the new poses (predicates read them before the first step).
-        self.phys.detect_collisions(&(), &());
         self.osc.reset();
         self.time = 0.0;
         Ok(())
