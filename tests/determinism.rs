@@ -35,7 +35,11 @@ fn run(scene: &str, seed: u64) -> Vec<u64> {
 
 #[test]
 fn same_seed_same_actions_same_states() {
-    for scene in ["scenes/libero_spatial_0.toml", "scenes/piper_red_cube.toml"] {
+    for scene in [
+        "scenes/libero_spatial_0.toml",
+        "scenes/piper_red_cube.toml",
+        "scenes/panda_cube.toml",
+    ] {
         let a = run(scene, 5);
         let b = run(scene, 5);
         assert_eq!(a, b, "{scene}: two runs diverged");
@@ -47,10 +51,8 @@ fn same_seed_same_actions_same_states() {
     }
 }
 
-fn run_vec(threads: usize) -> Vec<u64> {
-    let scene = std::sync::Arc::new(
-        phaselora_sim::Scene::load(repo("scenes/libero_spatial_0.toml")).unwrap(),
-    );
+fn run_vec(scene: &str, threads: usize) -> Vec<u64> {
+    let scene = std::sync::Arc::new(phaselora_sim::Scene::load(repo(scene)).unwrap());
     let envs: Vec<_> = (0..3)
         .map(|_| TimeLimit::new(TabletopEnv::new(scene.clone()).unwrap(), 15))
         .collect();
@@ -73,11 +75,13 @@ fn run_vec(threads: usize) -> Vec<u64> {
 
 #[test]
 fn vec_env_is_bitwise_identical_for_one_and_two_threads() {
-    let one = run_vec(1);
-    let two = run_vec(2);
-    assert_eq!(one, two);
-    // The episodes were truncated at 15 steps and auto-reset, so resets are covered too.
-    assert!(one.contains(&1));
+    for scene in ["scenes/libero_spatial_0.toml", "scenes/panda_cube.toml"] {
+        let one = run_vec(scene, 1);
+        let two = run_vec(scene, 2);
+        assert_eq!(one, two, "{scene}");
+        // The episodes were truncated at 15 steps and auto-reset, so resets are covered too.
+        assert!(one.contains(&1), "{scene}");
+    }
 }
 
 #[test]

@@ -7,7 +7,17 @@ use phaselora_gym::Env;
 
 #[test]
 fn cube_is_lifted_and_held_without_slip() {
-    let (mut env, mut obs) = env("tests/data/grasp_cube.toml", 0);
+    lift_and_hold("tests/data/grasp_cube.toml");
+}
+
+#[test]
+fn panda_lifts_and_holds_the_cube_without_slip() {
+    lift_and_hold("tests/data/panda_grasp_cube.toml");
+}
+
+/// Grasps the 4 cm cube of `scene` from above, lifts it 10 cm and holds it for 5 s.
+fn lift_and_hold(scene: &str) {
+    let (mut env, mut obs) = env(scene, 0);
     let cube0 = obs.object("cube").unwrap().position;
     let grasp = [cube0[0], cube0[1], cube0[2] + 0.036];
     let above = [grasp[0], grasp[1], grasp[2] + 0.08];
@@ -19,7 +29,7 @@ fn cube_is_lifted_and_held_without_slip() {
     }
     assert!(
         dist(obs.grasp_site_position, grasp) < 0.004,
-        "did not reach the grasp pose: {:?}",
+        "{scene}: did not reach the grasp pose: {:?}",
         obs.grasp_site_position
     );
     for _ in 0..15 {
@@ -28,7 +38,7 @@ fn cube_is_lifted_and_held_without_slip() {
     let closed = obs.finger_positions[0];
     assert!(
         closed > 0.015 && closed < 0.022,
-        "fingers should stop on the 4 cm cube, opening {closed}"
+        "{scene}: fingers should stop on the 4 cm cube, opening {closed}"
     );
     // Lift 10 cm.
     let lift = [
@@ -57,11 +67,15 @@ fn cube_is_lifted_and_held_without_slip() {
     let cube1 = obs.object("cube").unwrap().position;
     let rise = cube1[2] - cube0[2];
     let slip = dist(rel(&obs), rel_start);
-    eprintln!("cube rise {:.1} mm, slip {:.2} mm", rise * 1e3, slip * 1e3);
-    assert!(rise >= 0.09, "cube rose only {:.1} mm", rise * 1e3);
+    eprintln!(
+        "{scene}: cube rise {:.1} mm, slip {:.2} mm",
+        rise * 1e3,
+        slip * 1e3
+    );
+    assert!(rise >= 0.09, "{scene}: cube rose only {:.1} mm", rise * 1e3);
     assert!(
         slip <= 0.005,
-        "cube slipped {:.2} mm relative to the fingers",
+        "{scene}: cube slipped {:.2} mm relative to the fingers",
         slip * 1e3
     );
 }

@@ -1,5 +1,6 @@
-//! OSC_POSE tracking: a held goal is reached within 2 mm / 1 deg within 1 s of simulated time,
-//! and zero actions hold the grasp site within 1 mm over 10 s (gravity compensation works).
+//! OSC_POSE tracking, on the Piper and on the Panda: a held goal is reached within 2 mm / 1 deg
+//! within 1 s of simulated time, and zero actions hold the grasp site within 1 mm over 10 s
+//! (gravity compensation works).
 
 mod common;
 use common::*;
@@ -23,8 +24,11 @@ fn held_goal_is_reached_within_one_second() {
         [0.0, 0.0, -0.8, 0.0, 0.0, 0.0, -1.0],
         [0.2, 0.2, 0.0, 0.2, -0.2, 0.3, -1.0],
     ];
-    for action in actions {
-        let (mut env, _) = env("scenes/piper_red_cube.toml", 0);
+    for (scene, action) in ["scenes/piper_red_cube.toml", "scenes/panda_cube.toml"]
+        .into_iter()
+        .flat_map(|s| actions.map(|a| (s, a)))
+    {
+        let (mut env, _) = env(scene, 0);
         env.step(&action).expect("step"); // sets the goal, then 50 ms of tracking
         let world = env.world_mut().unwrap();
         let (goal_pos, goal_rot) = world.osc().goal().expect("goal set");
@@ -46,22 +50,26 @@ fn held_goal_is_reached_within_one_second() {
         let rot = nalgebra::Matrix3::from_fn(|r, c| cols[c][r] as f64);
         let err_deg = angle_between(&rot, &goal_rot);
         eprintln!(
-            "action {action:?}: after 1 s, {err_mm:.3} mm and {err_deg:.3} deg from the goal"
+            "{scene} action {action:?}: after 1 s, {err_mm:.3} mm and {err_deg:.3} deg from the goal"
         );
         assert!(
             err_mm <= 2.0,
-            "action {action:?}: position error {err_mm:.3} mm after 1 s"
+            "{scene} action {action:?}: position error {err_mm:.3} mm after 1 s"
         );
         assert!(
             err_deg <= 1.0,
-            "action {action:?}: orientation error {err_deg:.3} deg after 1 s"
+            "{scene} action {action:?}: orientation error {err_deg:.3} deg after 1 s"
         );
     }
 }
 
 #[test]
 fn zero_action_holds_the_grasp_site_for_ten_seconds() {
-    for scene in ["scenes/piper_red_cube.toml", "scenes/libero_spatial_0.toml"] {
+    for scene in [
+        "scenes/piper_red_cube.toml",
+        "scenes/libero_spatial_0.toml",
+        "scenes/panda_cube.toml",
+    ] {
         let (mut env, obs) = env(scene, 3);
         let start = obs.grasp_site_position;
         let mut worst = 0.0f32;
@@ -87,14 +95,17 @@ fn zero_action_holds_the_grasp_site_for_ten_seconds() {
 fn controller_mass_matrix_matches_rapier() {
     // The OSC builds M = sum J_i^T M_i J_i from link Jacobians; Rapier integrates with its own
     // augmented mass matrix. They must agree (the augmented one adds only dt-scaled damping).
-    for seed in 0..3 {
-        let (mut env, _) = env("scenes/libero_spatial_0.toml", seed);
+    for (scene, seed) in ["scenes/libero_spatial_0.toml", "scenes/panda_cube.toml"]
+        .into_iter()
+        .flat_map(|s| (0..3).map(move |seed| (s, seed)))
+    {
+        let (mut env, _) = env(scene, seed);
         env.step(&[0.3, -0.2, 0.1, 0.1, 0.0, -0.1, 1.0]).unwrap();
         let (mine, rapier) = env.world().unwrap().mass_matrix_check();
         let rel = (&mine - &rapier).norm() / rapier.norm();
         assert!(
             rel < 0.01,
-            "relative difference {rel:.4}\nmine {mine}\nrapier {rapier}"
+            "{scene}: relative difference {rel:.4}\nmine {mine}\nrapier {rapier}"
         );
     }
 }

@@ -4,7 +4,7 @@
 //! source for datasets; it is not a learned policy.
 
 use crate::obs::Observation;
-use crate::scene::{SceneFile, ShapeSpec};
+use crate::scene::{ClosingAxis, SceneFile, ShapeSpec};
 
 /// Phases of the script, in order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +45,8 @@ pub struct PickPlace {
     /// Integral of the position error in this phase (m * steps): a payload makes the soft OSC
     /// sag, and the integral term removes that steady-state error.
     integral: [f32; 3],
+    /// The site axis the fingers close along (robot profile).
+    closing_axis: ClosingAxis,
 }
 
 /// Integral gain per control step.
@@ -52,13 +54,24 @@ const KI: f32 = 0.15;
 /// Anti-windup bound on the integral (m).
 const INTEGRAL_LIMIT: f32 = 0.03;
 
-/// Yaw of the closing axis (site +y) about world z, from a site quaternion `[x, y, z, w]`.
-fn closing_axis_yaw(q: [f32; 4]) -> f32 {
+/// Yaw about world z of the frame whose closing axis (site +x or +y) is the one of the site
+/// quaternion `[x, y, z, w]`.
+fn closing_axis_yaw(q: [f32; 4], axis: ClosingAxis) -> f32 {
     let [x, y, z, w] = q;
-    // Second column of the rotation matrix.
-    let yx = 2.0 * (x * y - z * w);
-    let yy = 1.0 - 2.0 * (x * x + z * z);
-    (-yx).atan2(yy)
+    match axis {
+        ClosingAxis::X => {
+            // First column of the rotation matrix.
+            let xx = 1.0 - 2.0 * (y * y + z * z);
+            let xy = 2.0 * (x * y + z * w);
+            xy.atan2(xx)
+        }
+        ClosingAxis::Y => {
+            // Second column of the rotation matrix.
+            let yx = 2.0 * (x * y - z * w);
+            let yy = 1.0 - 2.0 * (x * x + z * z);
+            (-yx).atan2(yy)
+        }
+    }
 }
 
 fn object_yaw(q: [f32; 4]) -> f32 {
@@ -72,9 +85,6 @@ fn wrap(a: f32, period: f32) -> f32 {
 }
 
 const CLEARANCE: f32 = 0.08;
-/// Lowest grasp-site height above an object's bottom: the finger tips reach 3 cm past the
-/// site, so lower grasps would drive the fingers into the table.
-const MIN_GRASP_HEIGHT: f32 = 0.036;
 const GAIN: f32 = 1.0 / 0.05; // metres -> action units (0.05 m per unit)
 const TOLERANCE: f32 = 0.006;
 
@@ -115,6 +125,7 @@ impl PickPlace {
             timer: 0,
             lift_from: None,
             integral: [0.0; 3],
+            closing_axis: scene.robot.profile.expert.closing_axis,
             yaw_period: match object.shape {
                 ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 1e-3 => {
                     Some(std::f32::consts::FRAC_PI_2)
@@ -124,7 +135,9 @@ impl PickPlace {
             },
         })
         .map(|mut p: Self| {
-            p.grasp_height = p.grasp_height.max(MIN_GRASP_HEIGHT);
+            p.grasp_height = p
+                .grasp_height
+                .max(scene.robot.profile.expert.min_grasp_height);
             p
         })
     }
@@ -166,7 +179,8 @@ impl PickPlace {
         // Turn the fingers square to the object's faces while approaching (0.5 rad per unit).
         let drz = match (self.phase, self.yaw_period) {
             (Phase::Approach | Phase::Descend, Some(period)) => wrap(
-                object_yaw(obj_pose.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
+                object_yaw(obj_pose.quaternion)
+                    - closing_axis_yaw(obs.grasp_site_quaternion, self.closing_axis),
                 period,
             ),
             _ => 0.0,

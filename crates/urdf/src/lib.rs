@@ -35,7 +35,8 @@
 //!
 //! Conventions: SI units (m, rad, kg); URDF `rpy` is `Rz(yaw) Ry(pitch) Rx(roll)`; poses are
 //! "child frame in parent frame". The AgileX Piper twin that ships with the workbench lives in
-//! `assets/robots/piper/` (see its README for frames: `grasp_site`, `camera_mount`).
+//! `assets/robots/piper/` (see its README for frames: `grasp_site`, `camera_mount`), the Franka
+//! Panda twin (LIBERO's robot) in `assets/robots/panda/` (frames `grasp_site`, `eye_in_hand`).
 #![warn(missing_docs)]
 
 mod error;
@@ -62,4 +63,15 @@ pub fn piper_urdf_path() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
         .join(PIPER_URDF_RELATIVE_PATH)
+}
+
+/// Path of the Franka Panda twin URDF (robosuite 1.4.1's MountedPanda, LIBERO's robot) inside
+/// this repository.
+pub const PANDA_URDF_RELATIVE_PATH: &str = "assets/robots/panda/panda.urdf";
+
+/// Absolute path of the Panda twin URDF (`<workspace>/assets/robots/panda/panda.urdf`).
+pub fn panda_urdf_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(PANDA_URDF_RELATIVE_PATH)
 }

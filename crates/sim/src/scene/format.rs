@@ -58,11 +58,25 @@ pub struct RobotSpec {
     /// Initial gripper command in [-1, 1] (-1 = open, as the action convention).
     #[serde(default = "default_gripper")]
     pub initial_gripper: f32,
-    /// robosuite's OSC `uncouple_pos_ori` (its default: true). Default here: false, the full
-    /// task inertia: on the 6-dof Piper the uncoupled inertias leave a slow, lightly damped
-    /// mode (measured: 2.7 mm overshoot 1 s after a 3 cm step, against 0.01 mm coupled).
+    /// robosuite's OSC `uncouple_pos_ori` (its default: true). When absent, the robot
+    /// profile's `osc.uncouple_pos_ori` applies: true for the Panda, false for the Piper (on
+    /// the 6-dof Piper the uncoupled inertias leave a slow, lightly damped mode; measured:
+    /// 2.7 mm overshoot 1 s after a 3 cm step, against 0.01 mm coupled).
     #[serde(default)]
-    pub osc_uncouple_pos_ori: bool,
+    pub osc_uncouple_pos_ori: Option<bool>,
+    /// The robot's simulation profile, read by [`crate::Scene::load`] from the
+    /// `<urdf stem>.sim.toml` next to the URDF (defaults when there is none); not a scene key.
+    #[serde(skip)]
+    pub profile: super::RobotProfile,
+}
+
+impl RobotSpec {
+    /// Whether the OSC uses robosuite's uncoupled position/orientation inertias: the scene's
+    /// `osc_uncouple_pos_ori` if given, else the robot profile's.
+    pub fn osc_uncoupled(&self) -> bool {
+        self.osc_uncouple_pos_ori
+            .unwrap_or(self.profile.osc.uncouple_pos_ori)
+    }
 }
 
 fn default_gripper() -> f32 {

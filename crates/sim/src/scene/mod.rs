@@ -2,11 +2,16 @@
 
 mod checks;
 mod format;
+mod profile;
 mod validate;
 mod validate_goal;
 pub use checks::inscribed_radius as validate_inscribed_radius;
 
 pub use format::*;
+pub use profile::{
+    ClosingAxis, ExpertProfile, FrameProfile, GripperProfile, JointProfile, OscProfile,
+    RobotProfile, profile_path,
+};
 
 use crate::error::SceneError;
 use std::path::{Path, PathBuf};
@@ -18,7 +23,8 @@ pub struct Scene {
     pub spec: SceneFile,
     /// The scene file path (for error messages).
     pub path: PathBuf,
-    /// The URDF path resolved against the scene file's folder.
+    /// The URDF path resolved against the scene file's folder. The robot's simulation profile
+    /// (`<urdf stem>.sim.toml` beside it, when present) is in `spec.robot.profile`.
     pub urdf_path: PathBuf,
 }
 
@@ -35,7 +41,7 @@ impl Scene {
 
     /// Parses and validates scene text; `path` names it in errors and anchors relative paths.
     pub fn from_str(text: &str, path: &Path) -> Result<Self, SceneError> {
-        let spec: SceneFile = toml::from_str(text).map_err(|e| {
+        let mut spec: SceneFile = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_of_offset(text, s.start));
             SceneError::Invalid {
                 path: path.to_owned(),
@@ -55,6 +61,7 @@ impl Scene {
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         let urdf_path = base.join(&spec.robot.urdf);
+        spec.robot.profile = RobotProfile::for_urdf(&urdf_path)?;
         Ok(Self {
             spec,
             path: path.to_owned(),

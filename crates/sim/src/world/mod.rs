@@ -1,5 +1,6 @@
 //! The physical world of one scene: Rapier bodies for the table, fixtures, objects and the
-//! Piper, stepped at 500 Hz under the OSC_POSE controller at 20 Hz.
+//! robot (the Piper or the Panda, from its URDF and simulation profile), stepped at 500 Hz under
+//! the OSC_POSE controller at 20 Hz.
 
 mod build;
 mod placement;
@@ -172,7 +173,9 @@ impl World {
                 InteractionTestMode::And,
             ),
             initial_positions: initial.into_iter().map(|(n, q)| (n, q as f64)).collect(),
-            joint_friction_scale: 0.0,
+            armature: r.profile.joints.default_armature,
+            joint_armature: r.profile.joints.armature.clone(),
+            joint_friction_scale: r.profile.joints.friction_scale,
             ..BuildOptions::default()
         };
         let loaded = description
@@ -198,7 +201,7 @@ impl World {
         }
         let robot = Robot::new(loaded, &phys.multibody_joints, &scene.urdf_path)?;
         let osc = OscPose::new(OscConfig {
-            uncouple_pos_ori: spec.robot.osc_uncouple_pos_ori,
+            uncouple_pos_ori: spec.robot.osc_uncoupled(),
             ..OscConfig::default()
         });
         let mut world = Self {
@@ -307,7 +310,12 @@ impl World {
             l.joint
                 .data
                 .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
-                .set_motor_position(JointAxis::LinX, sign * target, 2000.0, 60.0)
+                .set_motor_position(
+                    JointAxis::LinX,
+                    sign * target,
+                    self.scene.spec.robot.profile.gripper.stiffness,
+                    self.scene.spec.robot.profile.gripper.damping,
+                )
                 .set_motor_max_force(JointAxis::LinX, joint.effort as f32);
         }
     }

@@ -2,7 +2,6 @@
 //! drawable shapes, frame poses, the state hash and controller diagnostics.
 
 use super::World;
-use crate::robot::CAMERA_MOUNT;
 use crate::visual::{VisualShape, collider_color};
 use rapier3d::prelude::*;
 
@@ -64,9 +63,10 @@ impl World {
         Some(*self.phys.bodies[f.body].position() * f.local)
     }
 
-    /// The wrist-camera mount's world pose, if the robot has one.
+    /// The wrist camera's world pose (the robot profile's `frames.wrist_camera`: `camera_mount`
+    /// on the Piper, `eye_in_hand` on the Panda), if the robot has that frame.
     pub fn camera_mount_pose(&self) -> Option<Pose> {
-        self.robot_frame_pose(CAMERA_MOUNT)
+        self.robot_frame_pose(&self.scene.spec.robot.profile.frames.wrist_camera)
     }
 
     /// A 64-bit hash of the complete dynamic state (every body's pose and velocity bits and the

@@ -39,7 +39,8 @@ impl RobotDescription {
     ///   URDF inertials as its only mass (colliders have density 0).
     /// * Revolute/continuous/prismatic joints become multibody joints at the URDF origin and
     ///   axis, with position limits (when both are finite), per-dof damping
-    ///   (`damping_scale` x URDF damping), armature (`options.armature`) and dry friction
+    ///   (`damping_scale` x URDF damping), armature (`options.joint_armature`, else
+    ///   `options.armature`) and dry friction
     ///   (`joint_friction_scale` x URDF friction). Each mimic joint becomes a dof coupling
     ///   `q = multiplier * q_leader + offset`. Self-contacts are disabled.
     /// * Joints start at `options.initial_positions` (others at 0), velocities zero.
@@ -59,6 +60,13 @@ impl RobotDescription {
                         joint: name.clone(),
                     });
                 }
+            }
+        }
+        for name in options.joint_armature.keys() {
+            if !self.joint(name).is_some_and(|j| j.kind.is_movable()) {
+                return Err(UrdfError::UnknownJoint {
+                    joint: name.clone(),
+                });
             }
         }
         self.check_f32_range()?;
@@ -226,7 +234,11 @@ impl RobotDescription {
                 let parent = index_of(&joint.parent).unwrap_or(0);
                 let dof_index = mb.link(link_id).map_or(0, |l| l.assembly_id());
                 mb.damping_mut()[dof_index] = joint.damping as Real * options.damping_scale;
-                mb.armature_mut()[dof_index] = options.armature;
+                mb.armature_mut()[dof_index] = options
+                    .joint_armature
+                    .get(&joint.name)
+                    .copied()
+                    .unwrap_or(options.armature);
                 mb.frictions_mut()[dof_index] =
                     joint.friction as Real * options.joint_friction_scale;
                 let a = joint.axis.into_inner();

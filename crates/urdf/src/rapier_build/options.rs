@@ -11,9 +11,12 @@ use crate::model::RobotDescription;
 /// Options for [`RobotDescription::build_multibody`].
 #[derive(Clone, Debug)]
 pub struct BuildOptions {
-    /// Armature (reflected rotor inertia, kg·m² or kg) added to every joint dof. Default 0.005,
-    /// MuJoCo Menagerie's Piper value.
+    /// Armature (reflected rotor inertia, kg·m² or kg) added to every joint dof not named in
+    /// `joint_armature`. Default 0.005, MuJoCo Menagerie's Piper value.
     pub armature: Real,
+    /// Armature of individual movable joints by name (MuJoCo's per-joint `armature`; URDF has
+    /// no tag for it). An unknown or fixed joint is an error.
+    pub joint_armature: BTreeMap<String, Real>,
     /// Factor on the URDF `<dynamics damping>` of every joint. Default 1.
     pub damping_scale: Real,
     /// Factor on the URDF `<dynamics friction>` (dry friction) of every joint. Default 1.
@@ -39,6 +42,7 @@ impl Default for BuildOptions {
     fn default() -> Self {
         Self {
             armature: 0.005,
+            joint_armature: BTreeMap::new(),
             damping_scale: 1.0,
             joint_friction_scale: 1.0,
             collision_groups: InteractionGroups::default(),
