@@ -1,4 +1,4 @@
-//! End to end: the scripted expert solves both shipped scenes through the Gym-style API, and
+//! End to end: the scripted expert solves the shipped scenes (Piper and Panda) through the Gym-style API, and
 //! success sets `terminated` with reward 1.
 
 mod common;
@@ -11,6 +11,7 @@ fn scripted_expert_solves_the_shipped_scenes() {
     for (scene, seeds) in [
         ("scenes/libero_spatial_0.toml", 0..3u64),
         ("scenes/piper_red_cube.toml", 0..3u64),
+        ("scenes/panda_cube.toml", 0..3u64),
     ] {
         let mut solved = 0;
         for seed in seeds.clone() {
