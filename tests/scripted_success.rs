@@ -1,4 +1,5 @@
-//! End to end: the scripted expert solves the shipped scenes (Piper and Panda) through the Gym-style API, and
+//! End to end: the scripted expert solves the shipped scenes (Piper and Panda) through the
+//! Gym-style API, and
 //! success sets `terminated` with reward 1.
 
 mod common;

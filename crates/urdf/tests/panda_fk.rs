@@ -181,3 +181,33 @@ fn panda_description_has_the_mujoco_joint_data() {
     assert_eq!((f2.limits.lower, f2.limits.upper), (-0.04, 0.0));
     assert!(panda.link("eye_in_hand").is_some());
 }
+
+#[test]
+fn eye_in_hand_frame_matches_libero_camera_at_reset() {
+    // `robot0_eye_in_hand` as MuJoCo places it after `env.reset()` of LIBERO's tabletop
+    // problems (shared/reference/libero_init_states/cameras.json; world frame, MuJoCo camera
+    // axes: looks along -z, +y up): the robot at LIBERO's init_qpos, base at (-0.66, 0, 0.912).
+    let panda = twin();
+    let init_qpos = [
+        0.0,
+        -1.61037389e-01,
+        0.0,
+        -2.44459747,
+        0.0,
+        2.22675220,
+        std::f64::consts::FRAC_PI_4,
+    ];
+    let q: Vec<(String, f64)> = (1..=7)
+        .map(|i| format!("joint{i}"))
+        .zip(init_qpos)
+        .collect();
+    let base = Isometry3::translation(-0.66, 0.0, 0.912);
+    let cam = base * panda.forward_kinematics(&q)["eye_in_hand"];
+    let expect = Isometry3::from_parts(
+        Translation3::new(-0.153038, 2.5e-05, 1.267284),
+        UnitQuaternion::from_quaternion(Quaternion::new(0.706996, -0.020077, 0.020087, -0.706647)),
+    );
+    let (p, r) = errors(&cam, &expect);
+    println!("eye_in_hand vs LIBERO cameras.json: {p:.4} mm, {r:.4} deg");
+    assert!(p <= 0.5 && r <= 0.05, "{p:.4} mm, {r:.4} deg");
+}

@@ -69,4 +69,30 @@ mod tests {
         g.substep(-1.0);
         assert!((g.command() - 0.99).abs() < 1e-5);
     }
+
+    #[test]
+    fn panda_targets_equal_robosuite_actuator_commands() {
+        // robosuite's PandaGripper: `current += [-1, +1] * 0.01 * sign(a)` per substep, clipped
+        // to [-1, 1], then each actuator gets `bias + weight * current` of its ctrlrange
+        // ([0, 0.04] for finger 1, [-0.04, 0] for finger 2). Finger 1's robosuite command is
+        // the negated internal one, finger 2's is the same as finger 2's target here (mimic -1).
+        let mut g = GripperController::new(0.04, 0.0, -1.0);
+        let mut rs = [1.0f32, -1.0]; // robosuite's current_action after a full open
+        let ctrl = |c: [f32; 2]| [0.02 + 0.02 * c[0], -0.02 + 0.02 * c[1]];
+        for (k, a) in [0.7f32, 1.0, -0.2, 0.0, 1.0]
+            .iter()
+            .cycle()
+            .take(500)
+            .enumerate()
+        {
+            let t = g.substep(*a);
+            let d = 0.01 * a.signum() * if *a == 0.0 { 0.0 } else { 1.0 };
+            rs = [(rs[0] - d).clamp(-1.0, 1.0), (rs[1] + d).clamp(-1.0, 1.0)];
+            let [f1, f2] = ctrl(rs);
+            assert!(
+                (t - f1).abs() < 1e-5 && (-t - f2).abs() < 1e-5,
+                "substep {k}: {t} vs {f1} {f2}"
+            );
+        }
+    }
 }
