@@ -27,7 +27,8 @@ pub trait CameraRenderer: Send {
     ) -> Result<Vec<(String, RgbImage)>, String>;
 }
 
-/// A LIBERO-style tabletop task with the Piper arm under OSC_POSE delta control.
+/// A LIBERO-style tabletop task with the scene's robot (Piper or Panda) under OSC_POSE delta
+/// control.
 ///
 /// Action: `[dx, dy, dz, drx, dry, drz, gripper]` in `[-1, 1]^7` (robosuite OSC_POSE;
 /// 0.05 m and 0.5 rad per unit; gripper -1 opens, +1 closes). Out-of-range entries are

@@ -1,5 +1,6 @@
-//! The evaluation world: LIBERO-style tabletop scenes simulated with Rapier, the AgileX Piper
-//! arm loaded from its URDF twin, robosuite's OSC_POSE delta controller, LIBERO's goal
+//! The evaluation world: LIBERO-style tabletop scenes simulated with Rapier, a robot arm loaded
+//! from its URDF twin and simulation profile (the AgileX Piper or LIBERO's Franka Panda, see
+//! [`scene::RobotProfile`]), robosuite's OSC_POSE delta controller, LIBERO's goal
 //! predicates, and a Gymnasium-style env ([`TabletopEnv`]) over all of it.
 //!
 //! Depends on the gym trait crate and the URDF loader; must not depend on any renderer, policy

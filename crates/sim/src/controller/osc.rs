@@ -8,7 +8,9 @@
 //! - `torques` (every substep): `F = kp (p* - p) - kd v`, `T = kp e_ori - kd w` with
 //!   `e_ori = 0.5 sum_i r_i x r*_i` (columns of the rotation matrices), uncoupled wrench
 //!   `[Lambda_pos F; Lambda_ori T]`, `tau = J^T wrench + g(q)`, clipped to the torque limits.
-//!   The Piper has 6 joints, so there is no nullspace term. robosuite's `qfrc_bias` also holds
+//!   Arms with more than 6 joints (the Panda) add robosuite's nullspace posture torque
+//!   `N^T M (10 (q0 - q) - 2 sqrt(10) qdot)` toward the joint angles at reset; the 6-joint
+//!   Piper has no nullspace. robosuite's `qfrc_bias` also holds
 //!   Coriolis terms; here only gravity is compensated (Coriolis torques at these speeds are
 //!   below 1% of the command; documented in the crate README).
 
