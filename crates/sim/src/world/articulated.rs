@@ -2,6 +2,7 @@
 //! attached to the fixed housing as a multibody link whose joint coordinate is MuJoCo's qpos
 //! (same axis, anchor, range and damping).
 
+use super::World;
 use super::build::{IMPORTED_FRICTION, attach_parts, insert_articulation};
 use super::shapes::{geom_part, rotation_wxyz};
 use crate::scene::{JointType, PartSpec};
@@ -16,6 +17,8 @@ pub struct PartBody {
     pub body: RigidBodyHandle,
     /// Hinge (true) or slide.
     pub hinge: bool,
+    /// Joint axis in the part's body frame.
+    pub axis: Vector,
 }
 
 impl PartBody {
@@ -95,7 +98,54 @@ pub(crate) fn part(
         joint: p.joint.clone(),
         body,
         hinge: p.kind == JointType::Hinge,
+        axis,
     };
     part.set_position(&mut world.bodies, &mut world.multibody_joints, p.initial);
     (part, colliders)
+}
+
+impl World {
+    fn part(&self, fixture: &str, joint: &str) -> Option<&PartBody> {
+        self.fixtures
+            .iter()
+            .find(|f| f.name == fixture)?
+            .parts
+            .iter()
+            .find(|p| p.joint == joint)
+    }
+
+    /// Joint position of an imported fixture's part (MuJoCo's qpos: m or rad).
+    pub fn part_position(&self, fixture: &str, joint: &str) -> Option<f32> {
+        self.part(fixture, joint)?
+            .position(&self.phys.multibody_joints)
+    }
+
+    /// Sets a part's joint position (velocity zero). Returns false for an unknown part.
+    pub fn set_part_position(&mut self, fixture: &str, joint: &str, q: f32) -> bool {
+        let Some(p) = self.part(fixture, joint).cloned() else {
+            return false;
+        };
+        p.set_position(&mut self.phys.bodies, &mut self.phys.multibody_joints, q);
+        true
+    }
+
+    /// Pushes a part along (slide: force, N) or about (hinge: torque, N m) its joint axis, in
+    /// the direction of increasing joint position, for `substeps` physics steps. Returns false
+    /// for an unknown part.
+    pub fn push_part(&mut self, fixture: &str, joint: &str, effort: f32, substeps: usize) -> bool {
+        let Some(p) = self.part(fixture, joint).cloned() else {
+            return false;
+        };
+        for _ in 0..substeps {
+            let axis = self.phys.bodies[p.body].rotation() * p.axis;
+            self.external_wrench = Some(if p.hinge {
+                (p.body, Vector::ZERO, axis * effort)
+            } else {
+                (p.body, axis * effort, Vector::ZERO)
+            });
+            self.hold(1);
+        }
+        self.external_wrench = None;
+        true
+    }
 }
