@@ -3,4 +3,6 @@
 //! simulator, the renderer and the policy meet; none of them depends on another through here.
 
 pub mod demo;
+pub mod diagnostics;
 pub mod libero_scenes;
+pub mod replay;
