@@ -4,5 +4,6 @@
 
 pub mod demo;
 pub mod diagnostics;
+pub mod eval;
 pub mod libero_scenes;
 pub mod replay;

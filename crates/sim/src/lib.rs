@@ -19,6 +19,7 @@ pub mod obs;
 mod predicates;
 pub mod robot;
 pub mod scene;
+pub mod expert;
 pub mod scripted;
 pub mod visual;
 pub mod world;

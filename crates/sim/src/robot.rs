@@ -163,6 +163,18 @@ impl Robot {
         self.fingers.iter().map(|&i| q[i]).collect()
     }
 
+    /// Largest finger joint speed (m/s): whether the fingers have stopped (on an object or
+    /// at their limit).
+    pub fn finger_speed(&self, joints: &MultibodyJointSet) -> f32 {
+        let mb = self.multibody(joints);
+        let v = mb.generalized_velocity();
+        self.fingers
+            .iter()
+            .filter_map(|&i| v.get(self.loaded.joints[i].dof_index))
+            .map(|x| x.abs())
+            .fold(0.0, f32::max)
+    }
+
     /// Site kinematics, the arm Jacobian, mass matrix and gravity torques.
     pub(crate) fn dynamics(
         &self,

@@ -66,7 +66,7 @@ pub struct PickPlace {
 
 /// Yaw about world z of the frame whose closing axis (site +x or +y) is the one of the site
 /// quaternion `[x, y, z, w]`.
-fn closing_axis_yaw(q: [f32; 4], axis: ClosingAxis) -> f32 {
+pub(crate) fn closing_axis_yaw(q: [f32; 4], axis: ClosingAxis) -> f32 {
     let [x, y, z, w] = q;
     match axis {
         ClosingAxis::X => {
@@ -90,7 +90,7 @@ fn object_yaw(q: [f32; 4]) -> f32 {
 }
 
 /// Columns of the rotation matrix of a quaternion `[x, y, z, w]`.
-fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
+pub(crate) fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
     let [x, y, z, w] = q;
     [
         [
@@ -112,7 +112,7 @@ fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
 }
 
 /// The site axis pointing most downwards in orientation `q`: `(column index, sign)`.
-fn downward_axis(q: [f32; 4]) -> (usize, f32) {
+pub(crate) fn downward_axis(q: [f32; 4]) -> (usize, f32) {
     let cols = rotation_columns(q);
     let mut best = (2, 1.0, f32::INFINITY);
     for (i, c) in cols.iter().enumerate() {
@@ -127,7 +127,7 @@ fn downward_axis(q: [f32; 4]) -> (usize, f32) {
 
 /// World-frame rotation (axis × sin angle, x and y only) that turns the site's approach axis
 /// (column `axis.0`, sign `axis.1`) in orientation `q` onto the direction `reference`.
-fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] {
+pub(crate) fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] {
     let c = rotation_columns(q)[axis.0];
     let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
     // a × r, x and y components.
@@ -138,7 +138,7 @@ fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] 
 }
 
 /// `a` wrapped into `(-period / 2, period / 2]`.
-fn wrap(a: f32, period: f32) -> f32 {
+pub(crate) fn wrap(a: f32, period: f32) -> f32 {
     a - period * (a / period).round()
 }
 

@@ -1,0 +1,233 @@
+//! Geometry the goal-driven expert reads from a scene: an object's collision geometry as a
+//! cloud of extreme points in its own frame, its world bounding box at a pose, whether it is
+//! hollow (a bowl: grasp the rim) and the narrow horizontal side the fingers close across.
+
+use crate::scene::{GeomKind, GeomSpec, ObjectSpec, ShapeSpec};
+
+/// Rotates `v` by the unit quaternion `q = [x, y, z, w]`.
+pub fn rotate(q: [f32; 4], v: [f32; 3]) -> [f32; 3] {
+    let [x, y, z, w] = q;
+    // t = 2 q_v × v; v' = v + w t + q_v × t
+    let t = [
+        2.0 * (y * v[2] - z * v[1]),
+        2.0 * (z * v[0] - x * v[2]),
+        2.0 * (x * v[1] - y * v[0]),
+    ];
+    [
+        v[0] + w * t[0] + (y * t[2] - z * t[1]),
+        v[1] + w * t[1] + (z * t[0] - x * t[2]),
+        v[2] + w * t[2] + (x * t[1] - y * t[0]),
+    ]
+}
+
+fn wxyz_to_xyzw(q: [f32; 4]) -> [f32; 4] {
+    [q[1], q[2], q[3], q[0]]
+}
+
+/// Extreme points of one primitive in its owner's frame.
+fn geom_points(g: &GeomSpec) -> Vec<[f32; 3]> {
+    let s = |i: usize| g.size.get(i).copied().unwrap_or(0.0);
+    let local: Vec<[f32; 3]> = match g.kind {
+        GeomKind::Box => {
+            let (a, b, c) = (s(0), s(1), s(2));
+            let mut v = Vec::with_capacity(8);
+            for sx in [-a, a] {
+                for sy in [-b, b] {
+                    for sz in [-c, c] {
+                        v.push([sx, sy, sz]);
+                    }
+                }
+            }
+            v
+        }
+        GeomKind::Sphere => {
+            let r = s(0);
+            vec![
+                [r, 0.0, 0.0],
+                [-r, 0.0, 0.0],
+                [0.0, r, 0.0],
+                [0.0, -r, 0.0],
+                [0.0, 0.0, r],
+                [0.0, 0.0, -r],
+            ]
+        }
+        GeomKind::Cylinder | GeomKind::Capsule => {
+            let r = s(0);
+            let h = s(1) + if g.kind == GeomKind::Capsule { r } else { 0.0 };
+            let mut v = Vec::with_capacity(16);
+            for k in 0..8 {
+                let a = k as f32 * std::f32::consts::FRAC_PI_4;
+                for z in [-h, h] {
+                    v.push([r * a.cos(), r * a.sin(), z]);
+                }
+            }
+            v
+        }
+        GeomKind::Hull => g.points.clone(),
+    };
+    let q = wxyz_to_xyzw(g.quat);
+    local
+        .into_iter()
+        .map(|p| {
+            let r = rotate(q, p);
+            [r[0] + g.pos[0], r[1] + g.pos[1], r[2] + g.pos[2]]
+        })
+        .collect()
+}
+
+/// An object's shape as the expert sees it.
+#[derive(Debug, Clone)]
+pub struct ObjectGeometry {
+    /// Extreme points in the object frame.
+    pub points: Vec<[f32; 3]>,
+    /// Whether the object is open at the top around its centre (bowls, baskets): grasped by
+    /// its rim, and things are dropped into it.
+    pub hollow: bool,
+    /// Wall thickness estimate for hollow objects (m).
+    pub wall: f32,
+}
+
+impl ObjectGeometry {
+    /// Geometry of a scene object (compounds from their geoms, primitives from their shape).
+    pub fn of(o: &ObjectSpec) -> Self {
+        let geoms: Vec<GeomSpec> = match &o.shape {
+            ShapeSpec::Compound {} => o.geoms.clone(),
+            ShapeSpec::Box { size } => vec![GeomSpec {
+                kind: GeomKind::Box,
+                pos: [0.0, 0.0, 0.5 * size[2]],
+                quat: [1.0, 0.0, 0.0, 0.0],
+                size: vec![0.5 * size[0], 0.5 * size[1], 0.5 * size[2]],
+                points: Vec::new(),
+            }],
+            ShapeSpec::Cylinder { radius, height } => vec![GeomSpec {
+                kind: GeomKind::Cylinder,
+                pos: [0.0, 0.0, 0.5 * height],
+                quat: [1.0, 0.0, 0.0, 0.0],
+                size: vec![*radius, 0.5 * height],
+                points: Vec::new(),
+            }],
+            ShapeSpec::Sphere { radius } => vec![GeomSpec {
+                kind: GeomKind::Sphere,
+                pos: [0.0, 0.0, *radius],
+                quat: [1.0, 0.0, 0.0, 0.0],
+                size: vec![*radius],
+                points: Vec::new(),
+            }],
+            ShapeSpec::Bowl {
+                radius,
+                height,
+                wall,
+                ..
+            } => {
+                return Self {
+                    points: ring_points(*radius, *height),
+                    hollow: true,
+                    wall: *wall,
+                };
+            }
+        };
+        let per_geom: Vec<Vec<[f32; 3]>> = geoms.iter().map(geom_points).collect();
+        let points: Vec<[f32; 3]> = per_geom.iter().flatten().copied().collect();
+        let (lo, hi) = bounds(points.iter().copied());
+        let (cx, cy) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+        let height = hi[2] - lo[2];
+        let half_w = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
+        // Hollow: nothing covers a small disc around the centre in the upper half, and there
+        // is more than one geom (a single primitive is solid).
+        let r_probe = 0.3 * half_w;
+        let covers_centre = per_geom.iter().any(|pts| {
+            let (glo, ghi) = bounds(pts.iter().copied());
+            ghi[2] > lo[2] + 0.5 * height
+                && glo[0] < cx + r_probe
+                && ghi[0] > cx - r_probe
+                && glo[1] < cy + r_probe
+                && ghi[1] > cy - r_probe
+        });
+        let hollow = geoms.len() > 3 && !covers_centre && height < 2.0 * half_w;
+        Self {
+            points,
+            hollow,
+            wall: 0.008,
+        }
+    }
+
+    /// World bounding box `(min, max)` of the object at `position`, `quat` (`[x, y, z, w]`).
+    pub fn world_bounds(&self, position: [f32; 3], quat: [f32; 4]) -> ([f32; 3], [f32; 3]) {
+        bounds(self.points.iter().map(|&p| {
+            let r = rotate(quat, p);
+            [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
+        }))
+    }
+
+    /// The horizontal direction (unit, world) across the object's narrowest horizontal
+    /// extent and that extent (m), at orientation `quat`; `None` when the footprint is round
+    /// (the two extents within 15 %).
+    pub fn narrow_side(&self, quat: [f32; 4]) -> Option<([f32; 2], f32)> {
+        let (lo, hi) = bounds(self.points.iter().copied());
+        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        // Local axes that lie (mostly) horizontal in the world.
+        let mut cands: Vec<([f32; 2], f32)> = (0..3)
+            .filter_map(|i| {
+                let mut e = [0.0; 3];
+                e[i] = 1.0;
+                let d = rotate(quat, e);
+                let h = d[0].hypot(d[1]);
+                (h > 0.7).then(|| ([d[0] / h, d[1] / h], ext[i]))
+            })
+            .collect();
+        if cands.len() < 2 {
+            return None;
+        }
+        cands.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (narrow, wide) = (cands[0], cands[cands.len() - 1]);
+        (wide.1 > 1.15 * narrow.1).then_some(narrow)
+    }
+}
+
+fn ring_points(radius: f32, height: f32) -> Vec<[f32; 3]> {
+    (0..8)
+        .flat_map(|k| {
+            let a = k as f32 * std::f32::consts::FRAC_PI_4;
+            [0.0, height].map(|z| [radius * a.cos(), radius * a.sin(), z])
+        })
+        .collect()
+}
+
+/// Axis-aligned bounds of points.
+pub fn bounds(points: impl Iterator<Item = [f32; 3]>) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for i in 0..3 {
+            lo[i] = lo[i].min(p[i]);
+            hi[i] = hi[i].max(p[i]);
+        }
+    }
+    (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotate_quarter_turn_about_z() {
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let r = rotate([0.0, 0.0, h, h], [1.0, 0.0, 0.0]);
+        assert!((r[0]).abs() < 1e-6 && (r[1] - 1.0).abs() < 1e-6, "{r:?}");
+    }
+
+    #[test]
+    fn boxes_have_a_narrow_side_and_are_solid() {
+        let o: ObjectSpec = toml::from_str(
+            "name = \"b\"\nshape = { type = \"box\", size = [0.04, 0.10, 0.05] }\nmass = 0.1",
+        )
+        .expect("object");
+        let g = ObjectGeometry::of(&o);
+        assert!(!g.hollow);
+        let (dir, w) = g.narrow_side([0.0, 0.0, 0.0, 1.0]).expect("narrow");
+        assert!((w - 0.04).abs() < 1e-6 && dir[0].abs() > 0.99, "{dir:?} {w}");
+        let (lo, hi) = g.world_bounds([1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]);
+        assert!((lo[0] - 0.98).abs() < 1e-6 && (hi[2] - 0.05).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,200 @@
+//! The pick / place-on / place-in skill, as a pure function of the scene state.
+//!
+//! Phases are re-derived every step (as in [`crate::scripted`]): holding the object -> lift,
+//! carry above the destination, lower, release; closing at the grasp point -> keep closing;
+//! released over the destination -> open and retreat up; otherwise approach above the grasp
+//! point (fingers turned across the object's narrow side), descend, close.
+
+use super::geometry::ObjectGeometry;
+use crate::obs::Observation;
+
+/// Phases of the skill (derived, never remembered).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Move above the grasp point, gripper open.
+    Approach,
+    /// Descend onto the grasp point.
+    Descend,
+    /// Close the gripper.
+    Close,
+    /// Lift the held object straight up.
+    Lift,
+    /// Carry it above the destination.
+    Carry,
+    /// Lower it onto / into the destination.
+    Lower,
+    /// Open the gripper.
+    Release,
+    /// Move up and away with the gripper open.
+    Retreat,
+}
+
+/// What the skill needs to know about the destination, in the world at this step.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaceTarget {
+    /// Where the object's footprint centre goes (x, y).
+    pub xy: [f32; 2],
+    /// Height of the object's bottom at release (m).
+    pub release_bottom: f32,
+    /// Height of the object's bottom while carried (m).
+    pub carry_bottom: f32,
+    /// Horizontal tolerance of a release (m).
+    pub tolerance: f32,
+}
+
+/// The object as observed at this step.
+#[derive(Debug, Clone, Copy)]
+pub struct ObjectView {
+    /// World bounds.
+    pub lo: [f32; 3],
+    /// World bounds.
+    pub hi: [f32; 3],
+    /// The grasp point (world).
+    pub grasp: [f32; 3],
+    /// Desired closing direction yaw error (rad), 0 for round or hollow objects.
+    pub yaw_error: f32,
+}
+
+const CLEARANCE: f32 = 0.08;
+const TOLERANCE: f32 = 0.006;
+const XY_DESCEND: f32 = 0.008;
+const XY_REAPPROACH: f32 = 0.02;
+const CLOSE_RADIUS: f32 = 0.02;
+const SETTLED_REACH: f32 = 0.012;
+const HOLD_RADIUS: f32 = 0.035;
+const EMPTY_OPENING: f32 = 0.0015;
+const SETTLED: f32 = 0.05;
+/// Finger speed below which the fingers have stopped (m/s).
+const FINGERS_STOPPED: f32 = 0.01;
+/// Yaw error below which the fingers count as square to the object (rad).
+const YAW_ALIGNED: f32 = 0.05;
+
+fn xy(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The grasp point and yaw error of an object seen at `position`, `quat`.
+pub fn view(
+    geometry: &ObjectGeometry,
+    position: [f32; 3],
+    quat: [f32; 4],
+    site: [f32; 3],
+    closing_dir: [f32; 2],
+    closing_yaw: f32,
+    min_grasp_height: f32,
+) -> ObjectView {
+    let (lo, hi) = geometry.world_bounds(position, quat);
+    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+    let height = hi[2] - lo[2];
+    let (grasp, yaw_error) = if geometry.hollow {
+        // Rim grasp: the point of the rim along the current closing direction, on the side of
+        // the gripper; the fingers straddle the wall.
+        let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 0.75 * geometry.wall;
+        let side = closing_dir[0] * (site[0] - c[0]) + closing_dir[1] * (site[1] - c[1]);
+        let s = if side >= 0.0 { 1.0 } else { -1.0 };
+        let z = (hi[2] - 0.015).max(lo[2] + min_grasp_height);
+        (
+            [
+                c[0] + s * r * closing_dir[0],
+                c[1] + s * r * closing_dir[1],
+                z,
+            ],
+            0.0,
+        )
+    } else {
+        let depth = (0.5 * height).min(0.02);
+        let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
+        let yaw = match geometry.narrow_side(quat) {
+            Some((d, _)) => crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI),
+            None => 0.0,
+        };
+        ([c[0], c[1], z], yaw)
+    };
+    ObjectView {
+        lo,
+        hi,
+        grasp,
+        yaw_error,
+    }
+}
+
+/// The phase, the site goal and the gripper command for this step.
+/// `finger_speed` is the fingers' largest joint speed (m/s).
+pub fn decide(
+    obs: &Observation,
+    finger_speed: f32,
+    o: &ObjectView,
+    t: &PlaceTarget,
+) -> (Phase, [f32; 3], f32) {
+    let site = obs.grasp_site_position;
+    let opening = obs.finger_positions.first().copied().unwrap_or(0.0).abs();
+    let settled = obs
+        .joint_velocities
+        .iter()
+        .fold(0.0f32, |m, v| m.max(v.abs()))
+        < SETTLED;
+    let centre = [0.5 * (o.lo[0] + o.hi[0]), 0.5 * (o.lo[1] + o.hi[1]), o.lo[2]];
+    let dest = [t.xy[0], t.xy[1], t.release_bottom];
+    let off_xy = xy(centre, dest);
+    let to_grasp = dist(o.grasp, site);
+    let closed = obs.gripper_command >= 0.999;
+    let moving = finger_speed > FINGERS_STOPPED;
+    let held = closed && !moving && opening > EMPTY_OPENING && to_grasp < HOLD_RADIUS;
+    // Where the site goes so that the object's footprint centre lands on the destination.
+    let shift = |bottom: f32| {
+        [
+            site[0] + t.xy[0] - centre[0],
+            site[1] + t.xy[1] - centre[1],
+            site[2] + bottom - o.lo[2],
+        ]
+    };
+    if held {
+        let carry = shift(t.carry_bottom);
+        let low = o.lo[2] < t.carry_bottom - 0.02;
+        let above = o.lo[2] - t.release_bottom;
+        if off_xy < t.tolerance && (above < 0.01 || (settled && above < 0.03)) {
+            (Phase::Release, site, -1.0)
+        } else if off_xy < 0.01 || (off_xy < 0.03 && low) {
+            (Phase::Lower, shift(t.release_bottom), 1.0)
+        } else if low {
+            (Phase::Lift, [site[0], site[1], carry[2]], 1.0)
+        } else {
+            // Already above the carry height (picked from a cabinet top): keep the height
+            // until over the destination.
+            let z = if o.lo[2] > t.carry_bottom { site[2] } else { carry[2] };
+            (Phase::Carry, [carry[0], carry[1], z], 1.0)
+        }
+    } else {
+        let placed = off_xy < t.tolerance.max(0.03) && o.lo[2] < t.release_bottom + 0.03;
+        let closing = obs.gripper_command > -0.99 && !placed;
+        let up = [site[0], site[1], site[2].max(o.hi[2] + CLEARANCE)];
+        if closing && (!closed || moving) && to_grasp < CLOSE_RADIUS {
+            (Phase::Close, o.grasp, 1.0)
+        } else if placed && obs.gripper_command > -0.99 {
+            (Phase::Release, site, -1.0)
+        } else if placed {
+            (Phase::Retreat, up, -1.0)
+        } else if closing {
+            (Phase::Release, site, -1.0)
+        } else {
+            let err_xy = xy(o.grasp, site);
+            let above = [o.grasp[0], o.grasp[1], o.grasp[2] + CLEARANCE];
+            let aligned = o.yaw_error.abs() < YAW_ALIGNED;
+            if to_grasp < TOLERANCE
+                || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
+            {
+                (Phase::Close, o.grasp, 1.0)
+            } else if err_xy < XY_DESCEND && aligned {
+                (Phase::Descend, o.grasp, -1.0)
+            } else if err_xy > XY_REAPPROACH || site[2] >= above[2] - 0.01 {
+                (Phase::Approach, above, -1.0)
+            } else {
+                (Phase::Approach, [o.grasp[0], o.grasp[1], site[2]], -1.0)
+            }
+        }
+    }
+}

@@ -1,0 +1,144 @@
+//! The planner: a task's goal conjunction turned into an ordered list of skills.
+//!
+//! Order: opening and switching on come first (a drawer must be open before something goes
+//! in, the stove on before the pot goes on it), then the pick-and-place goals in the order the
+//! BDDL file lists them (LIBERO-10's two-object tasks), then closing and switching off (close
+//! after in). The expert executes the first skill whose predicate does not hold yet, so the
+//! plan is re-evaluated from the scene every step and holds no memory.
+
+use crate::scene::{PredicateSpec, SceneFile};
+
+/// Where a pick-and-place skill puts its object.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Destination {
+    /// On or into another object (plate, basket, bowl).
+    Object(String),
+    /// A table region (rectangle in the world's xy).
+    Region(String),
+    /// A fixture site (cabinet top, drawer compartment, stove cook region, microwave).
+    Site(String),
+    /// Anywhere on a fixture.
+    Fixture(String),
+}
+
+/// One skill of a plan.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Skill {
+    /// Pick `object` and put it on (`inside == false`) or into its destination.
+    PickPlace {
+        /// Object to move.
+        object: String,
+        /// Where it goes.
+        destination: Destination,
+        /// `In` rather than `On` (drop from above the opening).
+        inside: bool,
+    },
+    /// Open, close, turn on or turn off an articulated fixture (`predicate` is LIBERO's name).
+    Articulate {
+        /// Fixture or fixture site named by the goal.
+        target: String,
+        /// `open`, `close`, `turn_on` or `turn_off`.
+        predicate: String,
+    },
+}
+
+/// A goal predicate and the skill that makes it true.
+#[derive(Debug, Clone)]
+pub struct PlanStep {
+    /// The goal predicate this step satisfies.
+    pub goal: PredicateSpec,
+    /// The skill.
+    pub skill: Skill,
+}
+
+/// Why no plan exists for a scene.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The goal has a predicate the expert has no skill for.
+    #[error("no skill for goal predicate {predicate}({args})", args = .args.join(", "))]
+    Unsupported {
+        /// Predicate name.
+        predicate: String,
+        /// Its arguments.
+        args: Vec<String>,
+    },
+    /// An argument names nothing in the scene.
+    #[error("goal {predicate}: {name} is no object, region, site or fixture of the scene")]
+    Unknown {
+        /// Predicate name.
+        predicate: String,
+        /// The unknown name.
+        name: String,
+    },
+    /// The scene has no goal.
+    #[error("the scene has no goal")]
+    NoGoal,
+}
+
+fn rank(p: &str) -> u8 {
+    match p {
+        "open" | "turn_on" => 0,
+        "on" | "in" => 1,
+        _ => 2,
+    }
+}
+
+/// The plan for a scene's goal.
+pub fn plan(scene: &SceneFile) -> Result<Vec<PlanStep>, PlanError> {
+    if scene.goal.is_empty() {
+        return Err(PlanError::NoGoal);
+    }
+    let mut goals: Vec<&PredicateSpec> = scene.goal.iter().collect();
+    goals.sort_by_key(|g| rank(&g.predicate));
+    goals
+        .into_iter()
+        .map(|g| {
+            let arg = |i: usize| g.args.get(i).cloned().unwrap_or_default();
+            let skill = match g.predicate.as_str() {
+                "on" | "in" => {
+                    let object = arg(0);
+                    if !scene.objects.iter().any(|o| o.name == object) {
+                        return Err(PlanError::Unknown {
+                            predicate: g.predicate.clone(),
+                            name: object,
+                        });
+                    }
+                    let d = arg(1);
+                    let destination = if scene.objects.iter().any(|o| o.name == d) {
+                        Destination::Object(d)
+                    } else if scene.regions.iter().any(|r| r.name == d) {
+                        Destination::Region(d)
+                    } else if scene.sites.iter().any(|s| s.name == d) {
+                        Destination::Site(d)
+                    } else if scene.fixtures.iter().any(|f| f.name == d) {
+                        Destination::Fixture(d)
+                    } else {
+                        return Err(PlanError::Unknown {
+                            predicate: g.predicate.clone(),
+                            name: d,
+                        });
+                    };
+                    Skill::PickPlace {
+                        object,
+                        destination,
+                        inside: g.predicate == "in",
+                    }
+                }
+                "open" | "close" | "turn_on" | "turn_off" => Skill::Articulate {
+                    target: arg(0),
+                    predicate: g.predicate.clone(),
+                },
+                _ => {
+                    return Err(PlanError::Unsupported {
+                        predicate: g.predicate.clone(),
+                        args: g.args.clone(),
+                    });
+                }
+            };
+            Ok(PlanStep {
+                goal: g.clone(),
+                skill,
+            })
+        })
+        .collect()
+}
