@@ -169,8 +169,9 @@ fn main() -> Result<()> {
                     if args.trace {
                         let o = diag_object(&scene.spec, &obs);
                         eprintln!(
-                            "{steps:3} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?}",
+                            "{steps:3} {:?} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?}",
                             expert.as_ref().and_then(|x| x.last()),
+                            expert.as_ref().and_then(|x| x.last_target()),
                             obs.grasp_site_position.map(|v| (v * 1000.0).round() / 1000.0),
                             o.map(|p| p.map(|v| (v * 1000.0).round() / 1000.0)),
                             obs.finger_positions,

@@ -66,6 +66,7 @@ pub struct GoalExpert {
     reference_axis: Option<((usize, f32), [f32; 3])>,
     noise: Option<(Normal<f32>, ChaCha8Rng)>,
     last: Option<(usize, Phase)>,
+    last_target: Option<[f32; 4]>,
 }
 
 impl GoalExpert {
@@ -94,6 +95,7 @@ impl GoalExpert {
             reference_axis: None,
             noise: None,
             last: None,
+            last_target: None,
         })
     }
 
@@ -114,6 +116,11 @@ impl GoalExpert {
     /// The plan step and phase of the last action (`None` before the first or once done).
     pub fn last(&self) -> Option<(usize, Phase)> {
         self.last
+    }
+
+    /// The last place target: x, y, release bottom, carry bottom (debugging).
+    pub fn last_target(&self) -> Option<[f32; 4]> {
+        self.last_target
     }
 
     /// The object the current step moves (for diagnostics), the first one if none.
@@ -170,6 +177,7 @@ impl GoalExpert {
         let Some(target) = self.place_target(world, &obs, destination, *inside, &view) else {
             return [0.0; 7];
         };
+        self.last_target = Some([target.xy[0], target.xy[1], target.release_bottom, target.carry_bottom]);
         let speed = world.robot().finger_speed(world.multibody_joints());
         let (phase, goal, gripper) = pick_place::decide(&obs, speed, &view, &target);
         self.last = Some((i, phase));
@@ -248,7 +256,15 @@ impl GoalExpert {
                 let (lo, hi) = bounds(corners);
                 let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
                 let half = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
-                let surface = if hi[2] - lo[2] < 0.04 { hi[2] } else { lo[2] + 0.02 };
+                // A thin site is a surface; a deep one on an object (basket) is dropped
+                // into from above its top; a deep one on a fixture (drawer, microwave) is
+                // entered low.
+                let on_object = spec.objects.iter().any(|o| o.name == s.owner);
+                let surface = if hi[2] - lo[2] < 0.04 || on_object {
+                    hi[2]
+                } else {
+                    lo[2] + 0.02
+                };
                 (xy, surface, (0.5 * half).clamp(0.005, 0.02))
             }
             Destination::Fixture(name) => {
