@@ -60,7 +60,7 @@ const TOLERANCE: f32 = 0.006;
 const XY_DESCEND: f32 = 0.008;
 const XY_REAPPROACH: f32 = 0.02;
 const CLOSE_RADIUS: f32 = 0.02;
-const SETTLED_REACH: f32 = 0.012;
+const SETTLED_REACH: f32 = 0.02;
 const HOLD_RADIUS: f32 = 0.035;
 const EMPTY_OPENING: f32 = 0.0015;
 const SETTLED: f32 = 0.05;
@@ -93,10 +93,10 @@ pub fn view(
     let (grasp, yaw_error) = if geometry.hollow {
         // Rim grasp: the point of the rim along the current closing direction, on the side of
         // the gripper; the fingers straddle the wall.
-        let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 0.75 * geometry.wall;
+        let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 1.0 * geometry.wall;
         let side = closing_dir[0] * (site[0] - c[0]) + closing_dir[1] * (site[1] - c[1]);
         let s = if side >= 0.0 { 1.0 } else { -1.0 };
-        let z = (hi[2] - 0.015).max(lo[2] + min_grasp_height);
+        let z = (hi[2] - 0.022).max(lo[2] + min_grasp_height);
         (
             [
                 c[0] + s * r * closing_dir[0],
