@@ -82,6 +82,24 @@ impl GoalExpert {
                 goal: format!("{}({})", s.goal.predicate, s.goal.args.join(", ")),
             });
         }
+        // Putting something into a fixture (drawer, microwave) needs it open first.
+        for s in &plan {
+            if let Skill::PickPlace {
+                destination: Destination::Site(site),
+                inside: true,
+                ..
+            } = &s.skill
+                && scene
+                    .sites
+                    .iter()
+                    .any(|x| &x.name == site && scene.fixtures.iter().any(|f| f.name == x.owner))
+            {
+                return Err(ExpertError::NoSkill {
+                    skill: "open (implied: the site is inside a fixture)".into(),
+                    goal: format!("{}({})", s.goal.predicate, s.goal.args.join(", ")),
+                });
+            }
+        }
         let geometry = scene
             .objects
             .iter()
