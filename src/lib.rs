@@ -2,6 +2,7 @@
 //! converting simulator observations into policy observations. This is the one place where the
 //! simulator, the renderer and the policy meet; none of them depends on another through here.
 
+pub mod collect_suite;
 pub mod demo;
 pub mod diagnostics;
 pub mod eval;

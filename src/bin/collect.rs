@@ -35,6 +35,26 @@ struct Args {
     /// Render the scene's cameras into the episodes.
     #[arg(long)]
     images: bool,
+    /// A LIBERO suite instead of `--scene`: every task of it with the goal-driven expert on
+    /// seeded layouts (libero_90, libero_spatial, libero_object, libero_goal, libero_10).
+    /// Resumable: rerun with the same `--out` to continue where a killed run stopped.
+    #[arg(long, conflicts_with = "scenes")]
+    suite: Option<String>,
+    /// Successful episodes per task with `--suite` (LIBERO ships 50).
+    #[arg(long, default_value_t = 50)]
+    per_task: u32,
+    /// Attempts per task at most with `--suite`.
+    #[arg(long, default_value_t = 200)]
+    max_attempts: u32,
+    /// Standard deviation of the expert's seeded action noise with `--suite` (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    noise: f32,
+    /// Scenes root for `--suite`.
+    #[arg(long, default_value = "scenes/libero")]
+    scenes_root: PathBuf,
+    /// Only the first N tasks of the suite.
+    #[arg(long)]
+    tasks: Option<usize>,
 }
 
 fn main() -> Result<()> {
@@ -49,6 +69,29 @@ fn main() -> Result<()> {
     } else {
         None
     };
+    if let Some(suite) = &args.suite {
+        let opts = phaselora::collect_suite::SuiteOptions {
+            scenes: &args.scenes_root,
+            suite,
+            per_task: args.per_task,
+            seed: args.seed,
+            max_attempts: args.max_attempts,
+            tasks: args.tasks,
+            noise: args.noise,
+            renderer: renderer.clone(),
+        };
+        let r = phaselora::collect_suite::collect_suite(&args.out, &opts)?;
+        for (task, why) in &r.skipped {
+            println!("{task}: skipped ({why})");
+        }
+        println!(
+            "kept {} episodes, dropped {} failed ones, in {}",
+            r.kept,
+            r.dropped,
+            args.out.display()
+        );
+        return Ok(());
+    }
     let (mut kept, mut total, mut steps) = (0u32, 0u32, 0usize);
     for scene_path in &args.scenes {
         let mut env = phaselora_sim::make(scene_path)
