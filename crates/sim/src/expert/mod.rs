@@ -183,6 +183,16 @@ impl GoalExpert {
         let closing_yaw = closing_axis_yaw(q, self.closing_axis);
         let closing_dir = [closing_yaw.cos(), closing_yaw.sin()];
         let g = &self.geometry[object];
+        let obstacles: Vec<([f32; 3], [f32; 3])> = obs
+            .objects
+            .iter()
+            .filter(|o| &o.name != object)
+            .filter_map(|o| {
+                self.geometry
+                    .get(&o.name)
+                    .map(|g| g.world_bounds(o.position, o.quaternion))
+            })
+            .collect();
         let view = pick_place::view(
             g,
             pose.position,
@@ -191,6 +201,7 @@ impl GoalExpert {
             closing_dir,
             closing_yaw,
             self.min_grasp_height,
+            &obstacles,
         );
         let Some(target) = self.place_target(world, &obs, destination, *inside, &view) else {
             return [0.0; 7];

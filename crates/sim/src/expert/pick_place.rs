@@ -64,6 +64,8 @@ const SETTLED_REACH: f32 = 0.02;
 const HOLD_RADIUS: f32 = 0.035;
 const EMPTY_OPENING: f32 = 0.0015;
 const SETTLED: f32 = 0.05;
+/// Horizontal error that counts as over the grasp point once the arm has settled (m).
+const XY_SETTLED: f32 = 0.015;
 /// Finger speed below which the fingers have stopped (m/s).
 const FINGERS_STOPPED: f32 = 0.01;
 /// Yaw error below which the fingers count as square to the object (rad).
@@ -77,7 +79,13 @@ fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// The grasp point and yaw error of an object seen at `position`, `quat`.
+/// How far an open finger reaches from the grasp site along the closing axis (m).
+const FINGER_REACH: f32 = 0.04;
+/// Clearance below which a finger's landing spot counts as crowded (m).
+const CROWDED: f32 = 0.015;
+
+/// The grasp point and yaw error of an object seen at `position`, `quat`; `obstacles` are the
+/// world bounds of the other objects.
 pub fn view(
     geometry: &ObjectGeometry,
     position: [f32; 3],
@@ -86,6 +94,7 @@ pub fn view(
     closing_dir: [f32; 2],
     closing_yaw: f32,
     min_grasp_height: f32,
+    obstacles: &[([f32; 3], [f32; 3])],
 ) -> ObjectView {
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
@@ -95,8 +104,30 @@ pub fn view(
         // the gripper; the fingers straddle the wall.
         let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 1.0 * geometry.wall;
         let side = closing_dir[0] * (site[0] - c[0]) + closing_dir[1] * (site[1] - c[1]);
-        let s = if side >= 0.0 { 1.0 } else { -1.0 };
         let z = (hi[2] - 0.022).max(lo[2] + min_grasp_height);
+        // The outer finger must not land on a neighbour: take the gripper's side unless its
+        // outer finger is crowded and the other side is freer.
+        let clearance = |s: f32| {
+            let p = [
+                c[0] + s * (r + FINGER_REACH) * closing_dir[0],
+                c[1] + s * (r + FINGER_REACH) * closing_dir[1],
+            ];
+            obstacles
+                .iter()
+                .filter(|(_, ohi)| ohi[2] > z - 0.03)
+                .map(|(olo, ohi)| {
+                    let dx = (olo[0] - p[0]).max(p[0] - ohi[0]).max(0.0);
+                    let dy = (olo[1] - p[1]).max(p[1] - ohi[1]).max(0.0);
+                    dx.hypot(dy)
+                })
+                .fold(f32::INFINITY, f32::min)
+        };
+        let s0 = if side >= 0.0 { 1.0 } else { -1.0 };
+        let s = if clearance(s0) < CROWDED && clearance(-s0) > clearance(s0) {
+            -s0
+        } else {
+            s0
+        };
         (
             [
                 c[0] + s * r * closing_dir[0],
@@ -183,12 +214,15 @@ pub fn decide(
         } else {
             let err_xy = xy(o.grasp, site);
             let above = [o.grasp[0], o.grasp[1], o.grasp[2] + CLEARANCE];
-            let aligned = o.yaw_error.abs() < YAW_ALIGNED;
+            // With no integral term the soft OSC settles a little short: once the arm has
+            // stopped, "close enough" counts.
+            let aligned = o.yaw_error.abs() < YAW_ALIGNED || (settled && o.yaw_error.abs() < 0.15);
+            let over = err_xy < XY_DESCEND || (settled && err_xy < XY_SETTLED);
             if to_grasp < TOLERANCE
                 || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
             {
                 (Phase::Close, o.grasp, 1.0)
-            } else if err_xy < XY_DESCEND && aligned {
+            } else if over && aligned {
                 (Phase::Descend, o.grasp, -1.0)
             } else if err_xy > XY_REAPPROACH || site[2] >= above[2] - 0.01 {
                 (Phase::Approach, above, -1.0)
