@@ -20,7 +20,7 @@
 //! `drz` squares the fingers with a box's faces while approaching.
 
 use crate::obs::Observation;
-use crate::scene::{SceneFile, ShapeSpec};
+use crate::scene::{ClosingAxis, SceneFile, ShapeSpec};
 
 /// Phases of the script (re-derived from every observation; see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -60,15 +60,28 @@ pub struct PickPlace {
     /// observation: the tilt the rotation feedback holds. Every episode starts from the
     /// scene's fixed initial joints, so this is a constant of the scene, not episode memory.
     reference_axis: Option<((usize, f32), [f32; 3])>,
+    /// The site axis the fingers close along (robot profile).
+    closing_axis: ClosingAxis,
 }
 
-/// Yaw of the closing axis (site +y) about world z, from a site quaternion `[x, y, z, w]`.
-fn closing_axis_yaw(q: [f32; 4]) -> f32 {
+/// Yaw about world z of the frame whose closing axis (site +x or +y) is the one of the site
+/// quaternion `[x, y, z, w]`.
+pub(crate) fn closing_axis_yaw(q: [f32; 4], axis: ClosingAxis) -> f32 {
     let [x, y, z, w] = q;
-    // Second column of the rotation matrix.
-    let yx = 2.0 * (x * y - z * w);
-    let yy = 1.0 - 2.0 * (x * x + z * z);
-    (-yx).atan2(yy)
+    match axis {
+        ClosingAxis::X => {
+            // First column of the rotation matrix.
+            let xx = 1.0 - 2.0 * (y * y + z * z);
+            let xy = 2.0 * (x * y + z * w);
+            xy.atan2(xx)
+        }
+        ClosingAxis::Y => {
+            // Second column of the rotation matrix.
+            let yx = 2.0 * (x * y - z * w);
+            let yy = 1.0 - 2.0 * (x * x + z * z);
+            (-yx).atan2(yy)
+        }
+    }
 }
 
 fn object_yaw(q: [f32; 4]) -> f32 {
@@ -77,7 +90,7 @@ fn object_yaw(q: [f32; 4]) -> f32 {
 }
 
 /// Columns of the rotation matrix of a quaternion `[x, y, z, w]`.
-fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
+pub(crate) fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
     let [x, y, z, w] = q;
     [
         [
@@ -99,7 +112,7 @@ fn rotation_columns(q: [f32; 4]) -> [[f32; 3]; 3] {
 }
 
 /// The site axis pointing most downwards in orientation `q`: `(column index, sign)`.
-fn downward_axis(q: [f32; 4]) -> (usize, f32) {
+pub(crate) fn downward_axis(q: [f32; 4]) -> (usize, f32) {
     let cols = rotation_columns(q);
     let mut best = (2, 1.0, f32::INFINITY);
     for (i, c) in cols.iter().enumerate() {
@@ -114,7 +127,7 @@ fn downward_axis(q: [f32; 4]) -> (usize, f32) {
 
 /// World-frame rotation (axis × sin angle, x and y only) that turns the site's approach axis
 /// (column `axis.0`, sign `axis.1`) in orientation `q` onto the direction `reference`.
-fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] {
+pub(crate) fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] {
     let c = rotation_columns(q)[axis.0];
     let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
     // a × r, x and y components.
@@ -125,14 +138,11 @@ fn tilt_error(q: [f32; 4], axis: (usize, f32), reference: [f32; 3]) -> [f32; 2] 
 }
 
 /// `a` wrapped into `(-period / 2, period / 2]`.
-fn wrap(a: f32, period: f32) -> f32 {
+pub(crate) fn wrap(a: f32, period: f32) -> f32 {
     a - period * (a / period).round()
 }
 
 const CLEARANCE: f32 = 0.08;
-/// Lowest grasp-site height above an object's bottom: the finger tips reach 3 cm past the
-/// site, so lower grasps would drive the fingers into the table.
-const MIN_GRASP_HEIGHT: f32 = 0.036;
 const GAIN: f32 = 1.0 / 0.05; // metres -> action units (0.05 m per unit)
 /// Radians per rotation action unit.
 const ROT_UNIT: f32 = 0.5;
@@ -168,11 +178,13 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 }
 
 impl PickPlace {
-    /// A script for the scene's first `on` goal, or `None` when there is none.
+    /// A script for the scene's first `on` goal, or `None` when there is none (or when the
+    /// object is an imported compound, which this script does not know how to grasp).
     pub fn for_scene(scene: &SceneFile) -> Option<Self> {
         let goal = scene.goal.iter().find(|g| g.predicate == "on")?;
         let object = scene.objects.iter().find(|o| o.name == goal.args[0])?;
         let (grasp_offset, grasp_height) = match object.shape {
+            ShapeSpec::Compound {} => return None,
             // Grasp a bowl by its wall: fingers close along world y, so straddle the wall at -y.
             ShapeSpec::Bowl {
                 radius,
@@ -192,16 +204,18 @@ impl PickPlace {
                 ShapeSpec::Box { size } => size[2],
                 ShapeSpec::Cylinder { height, .. } | ShapeSpec::Bowl { height, .. } => height,
                 ShapeSpec::Sphere { radius } => 2.0 * radius,
+                ShapeSpec::Compound {} => 0.0,
             })
             .unwrap_or(0.0);
         Some(Self {
             object: object.name.clone(),
             target: goal.args[1].clone(),
             grasp_offset,
-            grasp_height: grasp_height.max(MIN_GRASP_HEIGHT),
+            grasp_height,
             place_height,
             phase: Phase::Approach,
             reference_axis: None,
+            closing_axis: scene.robot.profile.expert.closing_axis,
             yaw_period: match object.shape {
                 ShapeSpec::Box { size } if (size[0] - size[1]).abs() < 1e-3 => {
                     Some(std::f32::consts::FRAC_PI_2)
@@ -209,6 +223,12 @@ impl PickPlace {
                 ShapeSpec::Box { .. } => Some(std::f32::consts::PI),
                 _ => None,
             },
+        })
+        .map(|mut p: Self| {
+            p.grasp_height = p
+                .grasp_height
+                .max(scene.robot.profile.expert.min_grasp_height);
+            p
         })
     }
 
@@ -296,7 +316,7 @@ impl PickPlace {
     fn yaw_error(&self, obs: &Observation) -> f32 {
         match (self.yaw_period, obs.object(&self.object)) {
             (Some(period), Some(o)) => wrap(
-                object_yaw(o.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion),
+                object_yaw(o.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion, self.closing_axis),
                 period,
             ),
             _ => 0.0,

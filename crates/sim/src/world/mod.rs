@@ -1,12 +1,18 @@
 //! The physical world of one scene: Rapier bodies for the table, fixtures, objects and the
-//! Piper, stepped at 500 Hz under the OSC_POSE controller at 20 Hz.
+//! robot (the Piper or the Panda, from its URDF and simulation profile), stepped at 500 Hz under
+//! the OSC_POSE controller at 20 Hz.
 
+mod articulated;
 mod build;
+mod init_state;
 mod placement;
 mod shapes;
 mod tools;
 
+pub use articulated::PartBody;
 pub(crate) use build::{ROBOT_GROUP, WORLD_GROUP};
+pub use init_state::{InitState, InitStates, StatePose};
+pub(crate) use shapes::rotation_wxyz;
 
 use crate::controller::{GripperController, OscConfig, OscPose};
 use crate::error::SimError;
@@ -58,8 +64,10 @@ pub struct FixtureBody {
     pub housing: RigidBodyHandle,
     /// All colliders, housing and moving part.
     pub colliders: Vec<ColliderHandle>,
-    /// The articulation, if any.
+    /// The articulation, if any (hand-written drawer and knob kinds).
     pub articulation: Option<Articulation>,
+    /// Moving parts of an imported (`articulated`) fixture.
+    pub parts: Vec<PartBody>,
 }
 
 /// What happened during one control step.
@@ -172,7 +180,9 @@ impl World {
                 InteractionTestMode::And,
             ),
             initial_positions: initial.into_iter().map(|(n, q)| (n, q as f64)).collect(),
-            joint_friction_scale: 0.0,
+            armature: r.profile.joints.default_armature,
+            joint_armature: r.profile.joints.armature.clone(),
+            joint_friction_scale: r.profile.joints.friction_scale,
             ..BuildOptions::default()
         };
         let loaded = description
@@ -198,7 +208,7 @@ impl World {
         }
         let robot = Robot::new(loaded, &phys.multibody_joints, &scene.urdf_path)?;
         let osc = OscPose::new(OscConfig {
-            uncouple_pos_ori: spec.robot.osc_uncouple_pos_ori,
+            uncouple_pos_ori: spec.robot.osc_uncoupled(),
             ..OscConfig::default()
         });
         let mut world = Self {
@@ -281,7 +291,7 @@ impl World {
         )
     }
 
-    fn set_finger_target(&mut self, target: f32) {
+    pub(crate) fn set_finger_target(&mut self, target: f32) {
         self.finger_target = target;
         for &fi in &self.robot.fingers {
             let joint = &self.robot.loaded.joints[fi];
@@ -307,7 +317,12 @@ impl World {
             l.joint
                 .data
                 .set_motor_model(JointAxis::LinX, MotorModel::ForceBased)
-                .set_motor_position(JointAxis::LinX, sign * target, 2000.0, 60.0)
+                .set_motor_position(
+                    JointAxis::LinX,
+                    sign * target,
+                    self.scene.spec.robot.profile.gripper.stiffness,
+                    self.scene.spec.robot.profile.gripper.damping,
+                )
                 .set_motor_max_force(JointAxis::LinX, joint.effort as f32);
         }
     }
