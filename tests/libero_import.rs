@@ -49,3 +49,74 @@ fn every_libero_scene_validates_and_names_its_task() {
         assert_eq!(n, expected, "{}", dir.display());
     }
 }
+
+#[test]
+fn rollout_lists_tasks_and_replays_by_name() {
+    let exe = env!("CARGO_BIN_EXE_rollout");
+    let out = std::process::Command::new(exe)
+        .arg("--list-tasks")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 130);
+    assert_eq!(
+        lines[3],
+        "libero_spatial\t3\tpick up the black bowl on the cookie box and place it on the plate"
+    );
+    // Two actions after LIBERO's 10 wait steps: 12 JSON lines with LIBERO's fields.
+    let actions = std::env::temp_dir().join(format!("replay_{}.json", std::process::id()));
+    std::fs::write(
+        &actions,
+        "[[0, 0, 0.5, 0, 0, 0, -1], [0, 0, 0.5, 0, 0, 0, 1]]",
+    )
+    .unwrap();
+    let out = std::process::Command::new(exe)
+        .args([
+            "--suite",
+            "libero_goal",
+            "--task",
+            "2",
+            "--init-state",
+            "4",
+            "--replay",
+        ])
+        .arg(&actions)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 12);
+    let last = &lines[11];
+    assert_eq!(last["joint_pos"].as_array().unwrap().len(), 7);
+    assert_eq!(last["gripper_qpos"].as_array().unwrap().len(), 2);
+    assert_eq!(last["eef_quat_xyzw"].as_array().unwrap().len(), 4);
+    assert!(last["objects"]["wine_bottle_1"]["pos"].is_array());
+    // The arm rose: two steps of +0.5 (goals 2.5 cm above the current pose).
+    let z = |l: &serde_json::Value| l["eef_pos"][2].as_f64().unwrap();
+    assert!(
+        z(last) > z(&lines[9]) + 0.005,
+        "{} -> {}",
+        z(&lines[9]),
+        z(last)
+    );
+    // Bad actions are refused with a clear error.
+    std::fs::write(&actions, "[[0, 0, 0.5]]").unwrap();
+    let out = std::process::Command::new(exe)
+        .args(["--suite", "libero_goal", "--task", "2", "--replay"])
+        .arg(&actions)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("action 0 has 3 entries"));
+    std::fs::remove_file(&actions).ok();
+}

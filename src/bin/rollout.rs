@@ -4,7 +4,8 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use phaselora::demo::{policy_observation, renderer};
-use phaselora_gym::Env;
+use phaselora::libero_scenes::{DUMMY_ACTION, WAIT_STEPS};
+use phaselora_gym::{Env, Info, InfoValue};
 use phaselora_policy::policy::Policy;
 use phaselora_sim::scripted::PickPlace;
 use std::path::PathBuf;
@@ -13,16 +14,35 @@ use std::time::Instant;
 /// Roll out a tabletop scene with the scripted pick-and-place expert or a trained policy.
 ///
 /// Each episode resets the scene with seed `seed + episode` (object placements are sampled
-/// from the scene's init regions), then drives the Piper with 7-D OSC_POSE delta actions
+/// from the scene's init regions; with `--init-state K` episode e starts from the scene's fixed
+/// initial state K + e instead, LIBERO's `set_init_state`, preceded by LIBERO's 10 wait steps),
+/// then drives the scene's robot with 7-D OSC_POSE delta actions
 /// until the goal holds (success) or the scene's step limit is reached. With `--policy`, the
 /// policy predicts 10-action chunks and the first 5 of each are executed (openpi's
 /// `replan_steps`); its router descriptors P̂, Ê are reported per episode.
 #[derive(Parser, Debug)]
 #[command(version, about, long_about = None)]
 struct Args {
-    /// Scene file (TOML, see scenes/README.md).
-    #[arg(long, default_value = "scenes/libero_spatial_0.toml")]
-    scene: PathBuf,
+    /// Scene file (TOML, see scenes/README.md); default scenes/libero_spatial_0.toml.
+    #[arg(long, conflicts_with_all = ["suite", "task"])]
+    scene: Option<PathBuf>,
+    /// LIBERO suite (libero_spatial, libero_object, libero_goal, libero_10, libero_90), with
+    /// `--task`: runs scenes/libero/<suite>/<task>_*.toml.
+    #[arg(long, requires = "task")]
+    suite: Option<String>,
+    /// Task id within `--suite` (LIBERO's order).
+    #[arg(long, requires = "suite")]
+    task: Option<usize>,
+    /// Print every LIBERO task (suite, id, instruction) and exit.
+    #[arg(long)]
+    list_tasks: bool,
+    /// Start episode e from the scene's fixed initial state K + e (LIBERO scenes: 50 states).
+    #[arg(long)]
+    init_state: Option<usize>,
+    /// Replay a JSON list of 7-D actions after LIBERO's 10 wait steps, printing one JSON line
+    /// per step (action, joints, fingers, robot0_eef_pos / robot0_eef_quat, object poses).
+    #[arg(long)]
+    replay: Option<PathBuf>,
     /// Number of episodes.
     #[arg(long, default_value_t = 5)]
     episodes: u32,
@@ -57,8 +77,21 @@ fn main() -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let mut env = phaselora_sim::make(&args.scene)
-        .with_context(|| format!("loading scene {}", args.scene.display()))?;
+    if args.list_tasks {
+        return list_tasks();
+    }
+    let scene_path = match (&args.scene, &args.suite, args.task) {
+        (Some(p), _, _) => p.clone(),
+        (None, Some(suite), Some(task)) => {
+            phaselora::libero_scenes::scene_path(std::path::Path::new(LIBERO_SCENES), suite, task)?
+        }
+        _ => PathBuf::from("scenes/libero_spatial_0.toml"),
+    };
+    let mut env = phaselora_sim::make(&scene_path)
+        .with_context(|| format!("loading scene {}", scene_path.display()))?;
+    if let Some(actions) = &args.replay {
+        return replay(env.inner_mut(), actions, args.init_state, args.seed);
+    }
     let scene = env.inner().scene().clone();
     let mut actor = match &args.policy {
         None => Actor::Scripted(None),
@@ -71,7 +104,7 @@ fn main() -> Result<()> {
                     bail!(
                         "the policy expects cameras {:?} but scene {} declares none",
                         policy.cfg.cameras,
-                        args.scene.display()
+                        scene_path.display()
                     );
                 }
                 env.inner_mut().set_renderer(renderer()?.boxed());
@@ -92,7 +125,7 @@ fn main() -> Result<()> {
     let header = format!(
         "scene {} ({}): \"{}\" with the {who}",
         scene.spec.name,
-        args.scene.display(),
+        scene_path.display(),
         scene.spec.instruction
     );
     // With --json, stdout carries only the per-episode JSON lines.
@@ -106,12 +139,29 @@ fn main() -> Result<()> {
     let mut total_time = 0.0f64;
     for ep in 0..args.episodes {
         let seed = args.seed + ep as u64;
-        let (mut obs, _) = env.reset(Some(seed), None)?;
+        let (mut obs, _) = match args.init_state {
+            None => env.reset(Some(seed), None)?,
+            Some(k) => {
+                let mut o = Info::new();
+                o.insert(
+                    "init_state".into(),
+                    InfoValue::Int((k + ep as usize) as i64),
+                );
+                env.reset(Some(seed), Some(&o))?;
+                let mut last = None;
+                for _ in 0..WAIT_STEPS {
+                    last = Some(env.step(&DUMMY_ACTION)?.obs);
+                }
+                (last.expect("10 wait steps"), Info::new())
+            }
+        };
         match &mut actor {
             Actor::Scripted(expert) => {
                 *expert = Some(
-                    PickPlace::for_scene(&scene.spec)
-                        .context("the scripted expert needs an `on` goal in the scene")?,
+                    PickPlace::for_scene(&scene.spec).context(
+                        "the scripted expert needs an `on` goal with a primitive object (imported LIBERO \
+                         objects are compounds it cannot grasp): use --policy or --replay",
+                    )?,
                 );
             }
             Actor::Learned {
@@ -208,6 +258,88 @@ fn main() -> Result<()> {
         eprintln!("{summary}");
     } else {
         println!("{summary}");
+    }
+    Ok(())
+}
+
+const LIBERO_SCENES: &str = "scenes/libero";
+
+fn list_tasks() -> Result<()> {
+    for suite in phaselora_libero::SUITES {
+        for id in 0.. {
+            let Ok(path) = phaselora::libero_scenes::scene_path(
+                std::path::Path::new(LIBERO_SCENES),
+                suite,
+                id,
+            ) else {
+                break;
+            };
+            let scene = phaselora_sim::Scene::load(&path)?;
+            println!("{suite}\t{id}\t{}", scene.spec.instruction);
+        }
+    }
+    Ok(())
+}
+
+/// LIBERO's wait steps, then the given actions; one JSON line per step in LIBERO's frames:
+/// `robot0_eef_pos` is the grip site, `robot0_eef_quat` the `right_hand` body (x, y, z, w),
+/// object poses are their root bodies (x, y, z; quaternion x, y, z, w).
+fn replay(
+    env: &mut phaselora_sim::TabletopEnv,
+    actions: &std::path::Path,
+    init_state: Option<usize>,
+    seed: u64,
+) -> Result<()> {
+    let text = std::fs::read_to_string(actions)
+        .with_context(|| format!("reading {}", actions.display()))?;
+    let list: Vec<Vec<f32>> = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: expected a JSON list of 7-number lists",
+            actions.display()
+        )
+    })?;
+    if let Some((i, a)) = list.iter().enumerate().find(|(_, a)| a.len() != 7) {
+        bail!(
+            "{}: action {i} has {} entries, expected 7",
+            actions.display(),
+            a.len()
+        );
+    }
+    let mut opts = Info::new();
+    if let Some(k) = init_state {
+        opts.insert("init_state".into(), InfoValue::Int(k as i64));
+    }
+    env.reset(Some(seed), Some(&opts))?;
+    let all: Vec<Vec<f32>> = std::iter::repeat_n(DUMMY_ACTION.to_vec(), WAIT_STEPS)
+        .chain(list)
+        .collect();
+    for (t, a) in all.iter().enumerate() {
+        let step = env.step(a)?;
+        let w = env.world().context("reset")?;
+        let hand = w
+            .robot_frame_pose("right_hand")
+            .unwrap_or_else(|| w.robot().site_pose(w.bodies()));
+        let objects: serde_json::Map<String, serde_json::Value> = step
+            .obs
+            .objects
+            .iter()
+            .map(|o| {
+                (
+                    o.name.clone(),
+                    serde_json::json!({"pos": o.position, "quat_xyzw": o.quaternion}),
+                )
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({
+                "step": t, "wait": t < WAIT_STEPS, "action": a,
+                "joint_pos": step.obs.joint_positions, "gripper_qpos": step.obs.finger_positions,
+                "eef_pos": step.obs.grasp_site_position,
+                "eef_quat_xyzw": [hand.rotation.x, hand.rotation.y, hand.rotation.z, hand.rotation.w],
+                "objects": objects, "success": step.terminated,
+            })
+        );
     }
     Ok(())
 }
