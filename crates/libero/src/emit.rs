@@ -99,7 +99,12 @@ pub fn predicate_name(bddl: &str) -> &'static str {
 }
 
 /// The scene file of `task`; `init_states` is the init-state file name next to it.
-pub fn scene_toml(task: &Task, init_states: &str, generator: &str) -> String {
+pub fn scene_toml(
+    task: &Task,
+    init_states: &str,
+    generator: &str,
+    agentview: Option<&crate::cameras::FixedCamera>,
+) -> String {
     let mut o = String::new();
     let a = &task.arena;
     let _ = writeln!(
@@ -284,5 +289,20 @@ pub fn scene_toml(task: &Task, init_states: &str, generator: &str) -> String {
             predicate_name(&g.predicate)
         );
     }
+    // LIBERO's two cameras: agentview as its arena places it (cameras.json; the look-at point
+    // is where its optical axis meets the support surface) and the Panda's eye-in-hand.
+    if let Some(c) = agentview {
+        let _ = writeln!(
+            o,
+            "\n[[cameras]]\nname = \"agentview\"\nposition = {}\nlook_at = {}\nfovy_deg = {}",
+            arr(&c.position),
+            arr(&c.look_at),
+            f(c.fovy_deg)
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\n[[cameras]]\nname = \"wrist\"\nframe = \"eye_in_hand\"\nfovy_deg = 75.0"
+    );
     o
 }

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod bddl;
+pub mod cameras;
 pub mod catalog;
 pub mod emit;
 mod error;
@@ -80,13 +81,21 @@ impl Source {
         scenes_to_init: &str,
     ) -> Result<Vec<Generated>, ImportError> {
         let mut out = Vec::new();
+        let cams = cameras::agentviews(
+            &self.root.join("init_states").join("cameras.json"),
+            |class| {
+                task::arena(class, Path::new(""), 0)
+                    .map(|a| a.top)
+                    .unwrap_or(0.0)
+            },
+        )?;
         for suite in SUITES {
             for id in 0..self.task_count(suite) {
                 let t = self.task(suite, id)?;
                 let init = format!("{scenes_to_init}/{suite}_{id:02}.json");
                 out.push(Generated {
                     path: Path::new(suite).join(format!("{id:02}_{}.toml", t.name)),
-                    text: emit::scene_toml(&t, &init, generator),
+                    text: emit::scene_toml(&t, &init, generator, cams.get(&t.arena.problem)),
                 });
             }
         }
