@@ -29,6 +29,62 @@ struct Args {
     /// VecEnv size (0 = two envs per core).
     #[arg(long, default_value_t = 0)]
     envs: usize,
+    /// Instead: LIBERO suites (task 0 at init state 0, the Panda, random actions, no cameras)
+    /// against `--scene` measured in the same run; reports steps/s, reset time and the ratio.
+    #[arg(long)]
+    libero: bool,
+}
+
+fn libero_random(scene: &Arc<Scene>, steps: usize, seed: u64) -> Result<(f64, f64)> {
+    use phaselora_gym::{Info, InfoValue};
+    let mut env = TabletopEnv::new(scene.clone())?;
+    let mut opts = Info::new();
+    if scene.spec.init_states.is_some() {
+        opts.insert("init_state".into(), InfoValue::Int(0));
+        env.init_states()?;
+    }
+    let t = Instant::now();
+    env.reset(Some(seed), Some(&opts))?;
+    let reset_s = t.elapsed().as_secs_f64();
+    let mut rng = StdRng::seed_from_u64(seed);
+    let actions: Vec<Vec<f32>> = (0..steps).map(|_| random_action(&mut rng)).collect();
+    let t = Instant::now();
+    for a in &actions {
+        env.step(a)?;
+    }
+    Ok((steps as f64 / t.elapsed().as_secs_f64(), reset_s))
+}
+
+fn libero_bench(args: &Args) -> Result<()> {
+    let mut scenes = vec![("baseline".to_string(), Arc::new(Scene::load(&args.scene)?))];
+    for suite in phaselora_libero::SUITES {
+        let path = phaselora::libero_scenes::scene_path(std::path::Path::new("scenes/libero"), suite, 0)?;
+        scenes.push((suite.to_string(), Arc::new(Scene::load(&path)?)));
+    }
+    let mut rows = Vec::new();
+    for (label, scene) in &scenes {
+        let mut rate = Vec::new();
+        let mut reset = Vec::new();
+        for run in 0..args.runs {
+            let (r, t) = libero_random(scene, args.steps, run as u64)?;
+            rate.push(r);
+            reset.push(t);
+        }
+        let (r, t) = (median(rate), median(reset));
+        eprintln!("{label:16} {:28} {r:8.1} steps/s  reset {:6.1} ms", scene.spec.name, t * 1e3);
+        rows.push((label.clone(), scene.spec.name.clone(), r, t));
+    }
+    let base = rows[0].2;
+    println!("scene, random actions, no cameras ({} runs x {} steps, medians; ratio to {} in the same run)", args.runs, args.steps, rows[0].1);
+    for (label, name, r, t) in &rows {
+        println!("  {label:16} {name:28} {r:8.1} steps/s  {:5.2}x  reset {:6.1} ms", r / base, t * 1e3);
+    }
+    let json: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|(l, n, r, t)| serde_json::json!({"suite": l, "scene": n, "steps_per_s": r, "ratio_to_baseline": r / base, "reset_ms": t * 1e3}))
+        .collect();
+    println!("{}", serde_json::json!({"bench": "sim_libero", "runs": args.runs, "steps": args.steps, "rows": json}));
+    Ok(())
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -101,6 +157,9 @@ fn vec_random(
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    if args.libero {
+        return libero_bench(&args);
+    }
     let scene = Arc::new(Scene::load(&args.scene)?);
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
