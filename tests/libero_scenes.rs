@@ -302,3 +302,28 @@ fn in_basket_and_on_plate_on_live_worlds() {
     w.hold(300);
     assert!(!w.predicate_holds(&goal));
 }
+
+/// Same init state and actions -> bitwise the same world, also with the two runs on different
+/// threads at once (a LIBERO-10 kitchen scene: drawers, bottle, bowl, Panda).
+#[test]
+fn libero_scene_is_deterministic_across_runs_and_threads() {
+    fn run() -> Vec<u64> {
+        let mut env = env_for("libero_10", 3);
+        env.reset(Some(5), Some(&init_state(7))).unwrap();
+        let mut h = vec![env.world().unwrap().state_hash()];
+        for t in 0..20 {
+            let s = (t as f32 * 0.7).sin();
+            env.step(&[0.6 * s, -0.4 * s, 0.3, 0.1 * s, 0.0, -0.2, if t < 10 { -1.0 } else { 1.0 }]).unwrap();
+            h.push(env.world().unwrap().state_hash());
+        }
+        h
+    }
+    let here = run();
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert_eq!(here, a);
+    assert_eq!(here, b);
+}
