@@ -313,7 +313,16 @@ fn libero_scene_is_deterministic_across_runs_and_threads() {
         let mut h = vec![env.world().unwrap().state_hash()];
         for t in 0..20 {
             let s = (t as f32 * 0.7).sin();
-            env.step(&[0.6 * s, -0.4 * s, 0.3, 0.1 * s, 0.0, -0.2, if t < 10 { -1.0 } else { 1.0 }]).unwrap();
+            env.step(&[
+                0.6 * s,
+                -0.4 * s,
+                0.3,
+                0.1 * s,
+                0.0,
+                -0.2,
+                if t < 10 { -1.0 } else { 1.0 },
+            ])
+            .unwrap();
             h.push(env.world().unwrap().state_hash());
         }
         h

@@ -58,7 +58,8 @@ fn libero_random(scene: &Arc<Scene>, steps: usize, seed: u64) -> Result<(f64, f6
 fn libero_bench(args: &Args) -> Result<()> {
     let mut scenes = vec![("baseline".to_string(), Arc::new(Scene::load(&args.scene)?))];
     for suite in phaselora_libero::SUITES {
-        let path = phaselora::libero_scenes::scene_path(std::path::Path::new("scenes/libero"), suite, 0)?;
+        let path =
+            phaselora::libero_scenes::scene_path(std::path::Path::new("scenes/libero"), suite, 0)?;
         scenes.push((suite.to_string(), Arc::new(Scene::load(&path)?)));
     }
     let mut rows = Vec::new();
@@ -71,19 +72,33 @@ fn libero_bench(args: &Args) -> Result<()> {
             reset.push(t);
         }
         let (r, t) = (median(rate), median(reset));
-        eprintln!("{label:16} {:28} {r:8.1} steps/s  reset {:6.1} ms", scene.spec.name, t * 1e3);
+        eprintln!(
+            "{label:16} {:28} {r:8.1} steps/s  reset {:6.1} ms",
+            scene.spec.name,
+            t * 1e3
+        );
         rows.push((label.clone(), scene.spec.name.clone(), r, t));
     }
     let base = rows[0].2;
-    println!("scene, random actions, no cameras ({} runs x {} steps, medians; ratio to {} in the same run)", args.runs, args.steps, rows[0].1);
+    println!(
+        "scene, random actions, no cameras ({} runs x {} steps, medians; ratio to {} in the same run)",
+        args.runs, args.steps, rows[0].1
+    );
     for (label, name, r, t) in &rows {
-        println!("  {label:16} {name:28} {r:8.1} steps/s  {:5.2}x  reset {:6.1} ms", r / base, t * 1e3);
+        println!(
+            "  {label:16} {name:28} {r:8.1} steps/s  {:5.2}x  reset {:6.1} ms",
+            r / base,
+            t * 1e3
+        );
     }
     let json: Vec<serde_json::Value> = rows
         .iter()
         .map(|(l, n, r, t)| serde_json::json!({"suite": l, "scene": n, "steps_per_s": r, "ratio_to_baseline": r / base, "reset_ms": t * 1e3}))
         .collect();
-    println!("{}", serde_json::json!({"bench": "sim_libero", "runs": args.runs, "steps": args.steps, "rows": json}));
+    println!(
+        "{}",
+        serde_json::json!({"bench": "sim_libero", "runs": args.runs, "steps": args.steps, "rows": json})
+    );
     Ok(())
 }
 
