@@ -178,7 +178,8 @@ pub fn settle(env: &mut TabletopEnv, k: usize) -> Result<SettleReport> {
             let q0 = state.fixture_joints.get(&key).copied().unwrap_or(0.0) as f32;
             let q = part.position(world.multibody_joints()).unwrap_or(f32::NAN);
             let d = (q - q0).abs();
-            if !(d < r.max_joint_change.0) {
+            // A NaN (unreadable joint) counts as the worst change.
+            if d.is_nan() || d >= r.max_joint_change.0 {
                 r.max_joint_change = (d, key);
             }
         }

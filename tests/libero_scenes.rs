@@ -163,7 +163,7 @@ fn drawer_opens_and_closes_past_libero_thresholds() {
     // Pull it out (the drawer opens towards negative joint positions).
     w.push_part("wooden_cabinet_1", "middle_level", -40.0, 400);
     let q = w.part_position("wooden_cabinet_1", "middle_level").unwrap();
-    assert!(q < -0.14 && q >= -0.1601, "pulled to {q}");
+    assert!((-0.1601..-0.14).contains(&q), "pulled to {q}");
     assert!(w.predicate_holds(&open) && !w.predicate_holds(&close) && w.success());
     // Part way back: neither open nor closed.
     w.set_part_position("wooden_cabinet_1", "middle_level", -0.10);
@@ -216,7 +216,7 @@ fn stove_knob_turns_on_and_off_at_libero_thresholds() {
     assert!(!w.predicate_holds(&on) && !w.success());
     w.push_part("flat_stove_1", "button", 2.0, 300);
     let q = w.part_position("flat_stove_1", "button").unwrap();
-    assert!(q >= 0.5 && q <= 2.1 + 1e-3, "turned to {q}");
+    assert!((0.5..=2.1 + 1e-3).contains(&q), "turned to {q}");
     assert!(w.predicate_holds(&on) && !w.predicate_holds(&off) && w.success());
     // LIBERO's TurnOff needs q < 0 (the range reaches -0.005).
     w.push_part("flat_stove_1", "button", -2.0, 600);

@@ -429,7 +429,7 @@ fn body(ctx: &Ctx, e: &Element) -> Result<Body, ImportError> {
     Ok(b)
 }
 
-fn find_object<'a>(e: &'a Element) -> Option<&'a Element> {
+fn find_object(e: &Element) -> Option<&Element> {
     if e.name == "body" && e.attr("name") == Some("object") {
         return Some(e);
     }
