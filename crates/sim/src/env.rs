@@ -242,7 +242,12 @@ impl Env for TabletopEnv {
                 });
             }
         };
-        let mut world = World::new(self.scene.clone(), &self.description, &mut self.rng)?;
+        let settle = if init_state.is_some() {
+            0
+        } else {
+            crate::world::SETTLE_SUBSTEPS
+        };
+        let mut world = World::build(self.scene.clone(), &self.description, &mut self.rng, settle)?;
         if let Some(k) = init_state {
             let states = self.init_states()?;
             let path = self.init_state_path().unwrap_or_default();

@@ -101,6 +101,17 @@ impl World {
         description: &RobotDescription,
         rng: &mut R,
     ) -> Result<Self, SimError> {
+        Self::build(scene, description, rng, SETTLE_SUBSTEPS)
+    }
+
+    /// [`World::new`] with `settle` physics steps at the end (none when a fixed initial state
+    /// is applied next: LIBERO's `set_init_state` does not step).
+    pub(crate) fn build<R: Rng>(
+        scene: Arc<Scene>,
+        description: &RobotDescription,
+        rng: &mut R,
+        settle: usize,
+    ) -> Result<Self, SimError> {
         let spec = &scene.spec;
         let mut phys = PhysicsWorld {
             gravity: Vector::new(0.0, 0.0, -9.81),
@@ -227,7 +238,7 @@ impl World {
         world.set_finger_target(finger_target);
         let dyn_ = world.dynamics();
         world.osc.hold(&dyn_);
-        for _ in 0..SETTLE_SUBSTEPS {
+        for _ in 0..settle {
             world.substep(None);
         }
         world.time = 0.0;
