@@ -2,12 +2,14 @@
 
 mod checks;
 mod format;
+mod format_imported;
 mod profile;
 mod validate;
 mod validate_goal;
 pub use checks::inscribed_radius as validate_inscribed_radius;
 
 pub use format::*;
+pub use format_imported::*;
 pub use profile::{
     ClosingAxis, ExpertProfile, FrameProfile, GripperProfile, JointProfile, OscProfile,
     RobotProfile, profile_path,

@@ -2,6 +2,7 @@
 //! lie on the table and can hold their objects.
 
 use super::format::*;
+use super::format_imported::*;
 use std::collections::BTreeSet;
 
 use super::checks::{

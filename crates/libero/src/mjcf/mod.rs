@@ -10,70 +10,9 @@ use crate::xml::{self, Element};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// MuJoCo's default geom density (kg/m^3).
-pub const MUJOCO_DEFAULT_DENSITY: f64 = 1000.0;
-
-/// Collision geometry of one geom, MuJoCo conventions (half sizes; cylinder and capsule axes
-/// along local z).
-#[derive(Debug, Clone, PartialEq)]
-pub enum GeomShape {
-    /// Half extents.
-    Box([f64; 3]),
-    /// Radius.
-    Sphere(f64),
-    /// Radius and half length.
-    Cylinder(f64, f64),
-    /// Radius and half length of the segment.
-    Capsule(f64, f64),
-    /// Convex hull of these points (scaled mesh vertices).
-    Hull(Vec<Vec3>),
-}
-
-impl GeomShape {
-    /// Volume (m^3) as MuJoCo uses it for `density` (hull: its bounding box, an upper bound).
-    pub fn volume(&self) -> f64 {
-        use std::f64::consts::PI;
-        match self {
-            GeomShape::Box(h) => 8.0 * h[0] * h[1] * h[2],
-            GeomShape::Sphere(r) => 4.0 / 3.0 * PI * r.powi(3),
-            GeomShape::Cylinder(r, h) => PI * r * r * 2.0 * h,
-            GeomShape::Capsule(r, h) => PI * r * r * 2.0 * h + 4.0 / 3.0 * PI * r.powi(3),
-            GeomShape::Hull(p) => {
-                let (lo, hi) = bounds(p);
-                (0..3).map(|i| (hi[i] - lo[i]).max(0.0)).product()
-            }
-        }
-    }
-}
-
-fn bounds(p: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for v in p {
-        for i in 0..3 {
-            lo[i] = lo[i].min(v[i]);
-            hi[i] = hi[i].max(v[i]);
-        }
-    }
-    (lo, hi)
-}
-
-/// A collision geom in its body's frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Geom {
-    /// Shape.
-    pub shape: GeomShape,
-    /// Position in the body frame (m).
-    pub pos: Vec3,
-    /// Orientation in the body frame (w, x, y, z).
-    pub quat: Quat,
-    /// Mass (kg): the `mass` attribute, else density x volume.
-    pub mass: f64,
-    /// Sliding friction.
-    pub friction: f64,
-    /// Line in the file.
-    pub line: usize,
-}
+mod geom;
+use geom::geom;
+pub use geom::{Geom, GeomShape, MUJOCO_DEFAULT_DENSITY};
 
 /// A hinge or slide joint of a body.
 #[derive(Debug, Clone, PartialEq)]
@@ -141,20 +80,20 @@ pub struct Model {
     pub object: Body,
 }
 
-struct Ctx<'a> {
-    path: &'a Path,
-    dir: PathBuf,
-    radians: bool,
-    defaults: BTreeMap<String, Vec<(String, String)>>,
-    materials: BTreeMap<String, [f64; 4]>,
-    meshes: BTreeMap<String, (PathBuf, Vec3)>,
+pub(super) struct Ctx<'a> {
+    pub(super) path: &'a Path,
+    pub(super) dir: PathBuf,
+    pub(super) radians: bool,
+    pub(super) defaults: BTreeMap<String, Vec<(String, String)>>,
+    pub(super) materials: BTreeMap<String, [f64; 4]>,
+    pub(super) meshes: BTreeMap<String, (PathBuf, Vec3)>,
 }
 
 impl Ctx<'_> {
-    fn err(&self, e: &Element, reason: impl Into<String>) -> ImportError {
+    pub(super) fn err(&self, e: &Element, reason: impl Into<String>) -> ImportError {
         ImportError::unsupported(self.path, e.line, format!("<{}>", e.name), reason)
     }
-    fn nums(&self, e: &Element, key: &str, v: &str) -> Result<Vec<f64>, ImportError> {
+    pub(super) fn nums(&self, e: &Element, key: &str, v: &str) -> Result<Vec<f64>, ImportError> {
         v.split_whitespace()
             .map(|t| {
                 t.parse::<f64>()
@@ -166,7 +105,7 @@ impl Ctx<'_> {
             })
             .collect()
     }
-    fn fixed<const N: usize>(
+    pub(super) fn fixed<const N: usize>(
         &self,
         e: &Element,
         key: &str,
@@ -181,7 +120,11 @@ impl Ctx<'_> {
         })
     }
     /// Pose attributes of a body, geom or site.
-    fn pose(&self, e: &Element, attrs: &[(String, String)]) -> Result<(Vec3, Quat), ImportError> {
+    pub(super) fn pose(
+        &self,
+        e: &Element,
+        attrs: &[(String, String)],
+    ) -> Result<(Vec3, Quat), ImportError> {
         let get = |k: &str| {
             attrs
                 .iter()
@@ -214,7 +157,7 @@ impl Ctx<'_> {
 }
 
 /// Attributes of a `<geom>` after applying `<default>` classes (main, then the element's class).
-fn geom_attrs(ctx: &Ctx, e: &Element) -> Vec<(String, String)> {
+pub(super) fn geom_attrs(ctx: &Ctx, e: &Element) -> Vec<(String, String)> {
     let mut out = ctx.defaults.get("main").cloned().unwrap_or_default();
     if let Some(c) = e.attr("class")
         && let Some(d) = ctx.defaults.get(c)
@@ -244,100 +187,6 @@ fn read_defaults(el: &Element, class: &str, out: &mut BTreeMap<String, Vec<(Stri
             _ => {}
         }
     }
-}
-
-fn geom(ctx: &Ctx, e: &Element, body: &mut Body) -> Result<(), ImportError> {
-    let attrs = geom_attrs(ctx, e);
-    let get = |k: &str| {
-        attrs
-            .iter()
-            .rev()
-            .find(|(a, _)| a == k)
-            .map(|(_, v)| v.as_str())
-    };
-    let contype = get("contype").unwrap_or("1");
-    let conaffinity = get("conaffinity").unwrap_or("1");
-    let group = get("group").unwrap_or("0");
-    let visual = (contype.trim() == "0" && conaffinity.trim() == "0") || group.trim() != "0";
-    if visual {
-        if body.visual_rgba.is_none() {
-            body.visual_rgba = get("material")
-                .and_then(|m| ctx.materials.get(m).copied())
-                .or(match get("rgba") {
-                    Some(v) => Some(ctx.fixed::<4>(e, "rgba", v)?),
-                    None => None,
-                });
-        }
-        return Ok(());
-    }
-    let kind = get("type").unwrap_or("sphere");
-    let size = match get("size") {
-        Some(v) => ctx.nums(e, "size", v)?,
-        None => Vec::new(),
-    };
-    let need = |n: usize| -> Result<(), ImportError> {
-        if size.len() < n || size[..n].iter().any(|&s| s <= 0.0) {
-            Err(ctx.err(
-                e,
-                format!("type {kind} needs {n} positive size values, got {size:?}"),
-            ))
-        } else {
-            Ok(())
-        }
-    };
-    let shape = match kind {
-        "box" => {
-            need(3)?;
-            GeomShape::Box([size[0], size[1], size[2]])
-        }
-        "sphere" => {
-            need(1)?;
-            GeomShape::Sphere(size[0])
-        }
-        "cylinder" => {
-            need(2)?;
-            GeomShape::Cylinder(size[0], size[1])
-        }
-        "capsule" => {
-            need(2)?;
-            GeomShape::Capsule(size[0], size[1])
-        }
-        "mesh" => {
-            let name = get("mesh").ok_or_else(|| ctx.err(e, "mesh geom without `mesh`"))?;
-            let (file, scale) = ctx
-                .meshes
-                .get(name)
-                .ok_or_else(|| ctx.err(e, format!("unknown mesh {name:?}")))?;
-            let points = crate::stl::read_points(file)?
-                .into_iter()
-                .map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]])
-                .collect();
-            GeomShape::Hull(points)
-        }
-        other => return Err(ctx.err(e, format!("collision geom type {other:?} is not supported"))),
-    };
-    let (pos, quat) = ctx.pose(e, &attrs)?;
-    let density = match get("density") {
-        Some(v) => ctx.fixed::<1>(e, "density", v)?[0],
-        None => MUJOCO_DEFAULT_DENSITY,
-    };
-    let mass = match get("mass") {
-        Some(v) => ctx.fixed::<1>(e, "mass", v)?[0],
-        None => density * shape.volume(),
-    };
-    let friction = match get("friction") {
-        Some(v) => ctx.nums(e, "friction", v)?.first().copied().unwrap_or(1.0),
-        None => 1.0,
-    };
-    body.geoms.push(Geom {
-        shape,
-        pos,
-        quat,
-        mass,
-        friction,
-        line: e.line,
-    });
-    Ok(())
 }
 
 fn body(ctx: &Ctx, e: &Element) -> Result<Body, ImportError> {
@@ -519,73 +368,4 @@ pub fn load(path: &Path) -> Result<Model, ImportError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    const GOOD: &str = r#"<mujoco model="t"><compiler angle="radian"/>
-<asset><material name="red" rgba="1 0 0 1"/></asset>
-<default><default class="col"><geom group="0" density="100"/></default></default>
-<worldbody><body><body name="object">
-  <geom type="mesh" mesh="nothing" contype="0" conaffinity="0" group="1" material="red"/>
-  <geom class="col" type="box" size="0.1 0.2 0.3" pos="0 0 0.3"/>
-  <geom type="cylinder" size="0.05 0.1" mass="2" euler="1.5707963 0 0"/>
-  <body name="door" pos="0.1 0 0"><joint name="hinge" type="hinge" axis="0 0 1" range="-1 0" damping="0.5"/>
-    <site name="region" type="box" size="0.1 0.1 0.1"/><geom type="capsule" size="0.01 0.05"/></body>
-</body></body></worldbody></mujoco>"#;
-
-    #[test]
-    fn reads_collision_geoms_masses_joints_sites() {
-        let m = parse(GOOD, Path::new("t.xml")).unwrap();
-        let o = &m.object;
-        assert_eq!(o.geoms.len(), 2, "the visual mesh is dropped");
-        assert!((o.geoms[0].mass - 100.0 * 0.2 * 0.4 * 0.6).abs() < 1e-9);
-        assert_eq!(o.geoms[1].mass, 2.0);
-        assert!((o.geoms[1].quat[1] - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-6);
-        assert_eq!(o.visual_rgba, Some([1.0, 0.0, 0.0, 1.0]));
-        let door = &o.children[0];
-        assert_eq!(door.joints[0].range, Some([-1.0, 0.0]));
-        assert_eq!(door.sites[0].name, "region");
-        // Default density 1000 for geoms without one.
-        let cap = GeomShape::Capsule(0.01, 0.05).volume() * MUJOCO_DEFAULT_DENSITY;
-        assert!((door.geoms[0].mass - cap).abs() < 1e-12);
-    }
-
-    #[test]
-    fn unsupported_constructs_are_located() {
-        let cases = [
-            (
-                GOOD.replace("type=\"capsule\"", "type=\"ellipsoid\""),
-                9,
-                "<geom>",
-            ),
-            (
-                GOOD.replace("size=\"0.1 0.2 0.3\"", "size=\"0.1 x 0.3\""),
-                6,
-                "<geom>",
-            ),
-            (
-                GOOD.replace("type=\"hinge\"", "type=\"ball\""),
-                8,
-                "<joint>",
-            ),
-            (
-                GOOD.replace("name=\"object\"", "name=\"thing\""),
-                4,
-                "<body name=\"object\">",
-            ),
-            (GOOD.replace("<site name", "<camera name"), 9, "<camera>"),
-        ];
-        for (text, line, element) in cases {
-            match parse(&text, Path::new("bad.xml")) {
-                Err(ImportError::Unsupported {
-                    line: l,
-                    element: e,
-                    ..
-                }) => {
-                    assert_eq!((l, e.as_str()), (line, element))
-                }
-                other => panic!("{element}: {other:?}"),
-            }
-        }
-    }
-}
+mod tests;
