@@ -163,7 +163,7 @@ fn drawer_opens_and_closes_past_libero_thresholds() {
     // Pull it out (the drawer opens towards negative joint positions).
     w.push_part("wooden_cabinet_1", "middle_level", -40.0, 400);
     let q = w.part_position("wooden_cabinet_1", "middle_level").unwrap();
-    assert!(q < -0.14 && q >= -0.1601, "pulled to {q}");
+    assert!((-0.1601..-0.14).contains(&q), "pulled to {q}");
     assert!(w.predicate_holds(&open) && !w.predicate_holds(&close) && w.success());
     // Part way back: neither open nor closed.
     w.set_part_position("wooden_cabinet_1", "middle_level", -0.10);
@@ -216,7 +216,7 @@ fn stove_knob_turns_on_and_off_at_libero_thresholds() {
     assert!(!w.predicate_holds(&on) && !w.success());
     w.push_part("flat_stove_1", "button", 2.0, 300);
     let q = w.part_position("flat_stove_1", "button").unwrap();
-    assert!(q >= 0.5 && q <= 2.1 + 1e-3, "turned to {q}");
+    assert!((0.5..=2.1 + 1e-3).contains(&q), "turned to {q}");
     assert!(w.predicate_holds(&on) && !w.predicate_holds(&off) && w.success());
     // LIBERO's TurnOff needs q < 0 (the range reaches -0.005).
     w.push_part("flat_stove_1", "button", -2.0, 600);
@@ -301,4 +301,38 @@ fn in_basket_and_on_plate_on_live_worlds() {
     );
     w.hold(300);
     assert!(!w.predicate_holds(&goal));
+}
+
+/// Same init state and actions -> bitwise the same world, also with the two runs on different
+/// threads at once (a LIBERO-10 kitchen scene: drawers, bottle, bowl, Panda).
+#[test]
+fn libero_scene_is_deterministic_across_runs_and_threads() {
+    fn run() -> Vec<u64> {
+        let mut env = env_for("libero_10", 3);
+        env.reset(Some(5), Some(&init_state(7))).unwrap();
+        let mut h = vec![env.world().unwrap().state_hash()];
+        for t in 0..20 {
+            let s = (t as f32 * 0.7).sin();
+            env.step(&[
+                0.6 * s,
+                -0.4 * s,
+                0.3,
+                0.1 * s,
+                0.0,
+                -0.2,
+                if t < 10 { -1.0 } else { 1.0 },
+            ])
+            .unwrap();
+            h.push(env.world().unwrap().state_hash());
+        }
+        h
+    }
+    let here = run();
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert_eq!(here, a);
+    assert_eq!(here, b);
 }
