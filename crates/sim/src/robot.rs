@@ -1,6 +1,6 @@
 //! The simulated arm: which joints are the arm and the fingers, where the grasp site is, and
 //! the rigid-body quantities the operational-space controller needs (site Jacobian, joint-space
-//! mass matrix, gravity torques), all read from the Rapier multibody.
+//! mass matrix, gravity and Coriolis torques), all read from the Rapier multibody.
 
 use crate::error::SimError;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -51,6 +51,9 @@ pub struct ArmDynamics {
     pub mass: DMatrix<f64>,
     /// Torques that cancel gravity on every link (N m).
     pub gravity: DVector<f64>,
+    /// Coriolis and centrifugal torques `C(q, q') q'` (N m): with `gravity`, MuJoCo's
+    /// `qfrc_bias`, which robosuite's OSC adds to its command.
+    pub coriolis: DVector<f64>,
     /// Arm joint positions (rad).
     pub q: DVector<f64>,
     /// Arm joint velocities (rad/s).
@@ -63,6 +66,55 @@ fn v3(v: Vector) -> Vector3<f64> {
 
 fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
+}
+
+/// Angular velocity, angular acceleration and centre-of-mass acceleration of `link` when the
+/// joint accelerations are zero (the velocity-product terms `J' q'`), from its parent's (in
+/// `kin`, by link id) and its own one-dof revolute or prismatic joint. World frame.
+fn velocity_product_accelerations(
+    mb: &Multibody,
+    link: &MultibodyLink,
+    bodies: &RigidBodySet,
+    kin: &[(Vector3<f64>, Vector3<f64>, Vector3<f64>)],
+    qd: nalgebra::DVectorView<'_, f32>,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let zero = Vector3::zeros();
+    let rb = &bodies[link.rigid_body_handle()];
+    let c = v3(rb.center_of_mass());
+    let Some(parent) = link.parent_id().and_then(|p| mb.link(p)) else {
+        return (zero, zero, zero);
+    };
+    let (wp, ap, accp) = kin[parent.link_id()];
+    let cp = v3(bodies[parent.rigid_body_handle()].center_of_mass());
+    // Acceleration of a point `x` fixed to the parent.
+    let on_parent = |x: Vector3<f64>| {
+        let r = x - cp;
+        accp + ap.cross(&r) + wp.cross(&wp.cross(&r))
+    };
+    let data = &link.joint().data;
+    if link.joint().ndofs() != 1 {
+        return (wp, ap, on_parent(c));
+    }
+    let qdot = qd[link.assembly_id()] as f64;
+    let j = mb.body_jacobian(link.link_id());
+    let d = link.assembly_id();
+    if data.locked_axes.contains(JointAxesMask::LIN_X) {
+        // Revolute about `s` through the joint anchor `o`.
+        let s = Vector3::new(j[(3, d)] as f64, j[(4, d)] as f64, j[(5, d)] as f64);
+        let o = v3((*rb.position() * data.local_frame2).translation);
+        let w = wp + s * qdot;
+        let alpha = ap + wp.cross(&s) * qdot;
+        let r = c - o;
+        (
+            w,
+            alpha,
+            on_parent(o) + alpha.cross(&r) + w.cross(&w.cross(&r)),
+        )
+    } else {
+        // Prismatic along `s`: the sliding point also sees the Coriolis term 2 w_p x s q'.
+        let s = Vector3::new(j[(0, d)] as f64, j[(1, d)] as f64, j[(2, d)] as f64);
+        (wp, ap, on_parent(c) + wp.cross(&s) * (2.0 * qdot))
+    }
 }
 
 impl Robot {
@@ -178,6 +230,12 @@ impl Robot {
         // link's centre of mass, world frame), plus the per-dof armature.
         let mut mass_full = DMatrix::<f64>::zeros(ndofs, ndofs);
         let mut gravity_full = DVector::<f64>::zeros(ndofs);
+        let mut coriolis_full = DVector::<f64>::zeros(ndofs);
+        let qd_full = mb.generalized_velocity();
+        // Per link (by id, parents first): angular velocity, and the angular and centre-of-mass
+        // accelerations the joint velocities cause at zero joint acceleration (J' q').
+        let zero = Vector3::zeros();
+        let mut kin = vec![(zero, zero, zero); mb.num_links()];
         for link in mb.links() {
             let rb = &bodies[link.rigid_body_handle()];
             let j = mb.body_jacobian(link.link_id());
@@ -186,6 +244,8 @@ impl Robot {
             if !rb.is_dynamic() {
                 continue; // the fixed root: zero Jacobian, infinite inertia
             }
+            let (w, alpha, acc) = velocity_product_accelerations(mb, link, bodies, &kin, qd_full);
+            kin[link.link_id()] = (w, alpha, acc);
             let m = rb.mass() as f64;
             let local = rb.mass_properties().local_mprops;
             let frame = rb.position().rotation * local.principal_inertia_local_frame;
@@ -198,6 +258,8 @@ impl Robot {
             }
             mass_full += jv.transpose() * &jv * m + jw.transpose() * (iw * &jw);
             gravity_full -= jv.transpose() * (g * m);
+            coriolis_full +=
+                jv.transpose() * (acc * m) + jw.transpose() * (iw * alpha + w.cross(&(iw * w)));
         }
         let armature = mb.armature();
         for d in 0..ndofs {
@@ -206,6 +268,7 @@ impl Robot {
         let dofs = &self.arm_dofs;
         let mass = DMatrix::from_fn(n, n, |r, c| mass_full[(dofs[r], dofs[c])]);
         let gravity = DVector::from_fn(n, |r, _| gravity_full[dofs[r]]);
+        let coriolis = DVector::from_fn(n, |r, _| coriolis_full[dofs[r]]);
 
         let rb = &bodies[self.site_body];
         let site = *rb.position() * self.site_local;
@@ -242,6 +305,7 @@ impl Robot {
             jacobian,
             mass,
             gravity,
+            coriolis,
             q,
             qdot,
         }

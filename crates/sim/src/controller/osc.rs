@@ -7,12 +7,10 @@
 //!   when all three rotation entries are zero.
 //! - `torques` (every substep): `F = kp (p* - p) - kd v`, `T = kp e_ori - kd w` with
 //!   `e_ori = 0.5 sum_i r_i x r*_i` (columns of the rotation matrices), uncoupled wrench
-//!   `[Lambda_pos F; Lambda_ori T]`, `tau = J^T wrench + g(q)`, clipped to the torque limits.
-//!   Arms with more than 6 joints (the Panda) add robosuite's nullspace posture torque
-//!   `N^T M (10 (q0 - q) - 2 sqrt(10) qdot)` toward the joint angles at reset; the 6-joint
-//!   Piper has no nullspace. robosuite's `qfrc_bias` also holds
-//!   Coriolis terms; here only gravity is compensated (Coriolis torques at these speeds are
-//!   below 1% of the command; documented in the crate README).
+//!   `[Lambda_pos F; Lambda_ori T]`, `tau = J^T wrench + g(q) + C(q, q') q'` (robosuite's
+//!   `qfrc_bias`), clipped to the torque limits. Arms with more than 6 joints (the Panda) add
+//!   robosuite's nullspace posture torque `N^T M (10 (q0 - q) - 2 sqrt(10) qdot)` toward the
+//!   joint angles at reset; the 6-joint Piper has no nullspace.
 
 use crate::robot::ArmDynamics;
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
@@ -157,7 +155,7 @@ impl OscPose {
                     force.x, force.y, force.z, torque.x, torque.y, torque.z,
                 ])
         };
-        let mut tau = dyn_.jacobian.transpose() * wrench + &dyn_.gravity;
+        let mut tau = dyn_.jacobian.transpose() * wrench + &dyn_.gravity + &dyn_.coriolis;
         if n > 6
             && let Some(q0) = &self.posture
         {
@@ -211,6 +209,7 @@ mod tests {
             jacobian: DMatrix::identity(6, 6),
             mass: DMatrix::identity(6, 6),
             gravity: DVector::zeros(6),
+            coriolis: DVector::zeros(6),
             q: DVector::zeros(6),
             qdot: DVector::zeros(6),
         }
@@ -233,6 +232,7 @@ mod tests {
             jacobian: jac.clone(),
             mass: mass.clone(),
             gravity: DVector::zeros(n),
+            coriolis: DVector::zeros(n),
             q: DVector::zeros(n),
             qdot: DVector::zeros(n),
         };

@@ -3,6 +3,8 @@
 //! the OSC_POSE controller at 20 Hz.
 
 mod build;
+#[cfg(test)]
+mod coriolis_tests;
 mod placement;
 mod shapes;
 mod tools;
