@@ -36,6 +36,7 @@ fn lift_and_hold(scene: &str) {
         obs = env.step(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]).unwrap().obs;
     }
     let closed = obs.finger_positions[0];
+    eprintln!("{scene}: fingers closed on the cube at {closed:.4} m");
     assert!(
         closed > 0.015 && closed < 0.022,
         "{scene}: fingers should stop on the 4 cm cube, opening {closed}"

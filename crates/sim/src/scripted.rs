@@ -93,6 +93,7 @@ impl PickPlace {
     pub fn for_scene(scene: &SceneFile) -> Option<Self> {
         let goal = scene.goal.iter().find(|g| g.predicate == "on")?;
         let object = scene.objects.iter().find(|o| o.name == goal.args[0])?;
+        let depth = scene.robot.profile.expert.grasp_depth;
         let (grasp_offset, grasp_height) = match object.shape {
             // Grasp a bowl by its wall: fingers close along world y, so straddle the wall at -y.
             ShapeSpec::Bowl {
@@ -101,8 +102,8 @@ impl PickPlace {
                 wall,
                 ..
             } => ([0.0, -(radius - 0.5 * wall), 0.0], 0.7 * height),
-            ShapeSpec::Box { size } => ([0.0; 3], size[2] - 0.008),
-            ShapeSpec::Cylinder { height, .. } => ([0.0; 3], height - 0.008),
+            ShapeSpec::Box { size } => ([0.0; 3], size[2] - depth),
+            ShapeSpec::Cylinder { height, .. } => ([0.0; 3], height - depth),
             ShapeSpec::Sphere { radius } => ([0.0; 3], radius),
         };
         let place_height = scene

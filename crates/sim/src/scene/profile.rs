@@ -110,6 +110,10 @@ pub struct ExpertProfile {
     /// above the table. Default 0.036 (the Piper's tips reach 3 cm past its site).
     #[serde(default = "default_min_grasp_height")]
     pub min_grasp_height: f32,
+    /// How far below the top of a box or cylinder the grasp site goes (m). Default 0.008
+    /// (Piper: its site is at the pad centres, 60 mm pads).
+    #[serde(default = "default_grasp_depth")]
+    pub grasp_depth: f32,
     /// The grasp-site axis the fingers close along, `"x"` or `"y"`. Default `"y"` (Piper);
     /// the Panda's is `"x"`.
     #[serde(default)]
@@ -130,11 +134,15 @@ pub enum ClosingAxis {
 fn default_min_grasp_height() -> f32 {
     0.036
 }
+fn default_grasp_depth() -> f32 {
+    0.008
+}
 
 impl Default for ExpertProfile {
     fn default() -> Self {
         Self {
             min_grasp_height: default_min_grasp_height(),
+            grasp_depth: default_grasp_depth(),
             closing_axis: ClosingAxis::Y,
         }
     }
@@ -201,6 +209,7 @@ impl RobotProfile {
             ("gripper.stiffness".into(), p.gripper.stiffness),
             ("gripper.damping".into(), p.gripper.damping),
             ("expert.min_grasp_height".into(), p.expert.min_grasp_height),
+            ("expert.grasp_depth".into(), p.expert.grasp_depth),
         ];
         for (name, v) in &p.joints.armature {
             checks.push((format!("joints.armature.{name}"), *v));
