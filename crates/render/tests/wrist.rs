@@ -22,8 +22,18 @@ fn pixels(image: &RgbImage) -> impl Iterator<Item = (u32, u32, [u8; 3])> + '_ {
 
 #[test]
 fn wrist_camera_sees_the_cube_between_open_fingers_above_it() {
+    wrist_view_above_the_cube("piper_red_cube.toml");
+}
+
+#[test]
+fn panda_eye_in_hand_sees_the_cube_between_open_fingers_above_it() {
+    wrist_view_above_the_cube("panda_cube.toml");
+}
+
+/// Runs the expert of `scene` until it is above the cube and checks the wrist image.
+fn wrist_view_above_the_cube(scene: &str) {
     let Some(r) = renderer() else { return };
-    let mut env = env("piper_red_cube.toml", 0);
+    let mut env = env(scene, 0);
     let mut expert = PickPlace::for_scene(&env.scene().spec).expect("the scene has an On goal");
     let mut obs = phaselora_sim::observe_state(env.world().unwrap());
     let mut steps = 0;
