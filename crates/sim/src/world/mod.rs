@@ -4,6 +4,8 @@
 
 mod articulated;
 mod build;
+#[cfg(test)]
+mod coriolis_tests;
 mod init_state;
 mod placement;
 mod shapes;
