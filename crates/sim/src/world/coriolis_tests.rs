@@ -84,8 +84,14 @@ fn coriolis_torques_cancel_velocity_product_accelerations() {
             "{scene}: the motion must accelerate the joints"
         );
         assert!(
-            ratio < 0.05,
+            ratio < 0.01,
             "{scene}: C q' leaves {ratio:.3} of the acceleration"
+        );
+        // Half the torque leaves half the acceleration: the response is the linear one.
+        let half_ratio = norm(&half) / norm(&free);
+        assert!(
+            (half_ratio - 0.5).abs() < 0.02,
+            "{scene}: half compensation leaves {half_ratio:.3}"
         );
     }
 }
