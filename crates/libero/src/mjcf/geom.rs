@@ -1,6 +1,6 @@
 //! Collision geoms of the MJCF subset: shapes, volumes, MuJoCo's mass rule.
 
-use super::{Body, Ctx, geom_attrs};
+use super::{Body, Ctx, geom_attrs, last_attr};
 use crate::error::ImportError;
 use crate::math::{Quat, Vec3};
 use crate::xml::Element;
@@ -72,13 +72,7 @@ pub struct Geom {
 
 pub(super) fn geom(ctx: &Ctx, e: &Element, body: &mut Body) -> Result<(), ImportError> {
     let attrs = geom_attrs(ctx, e);
-    let get = |k: &str| {
-        attrs
-            .iter()
-            .rev()
-            .find(|(a, _)| a == k)
-            .map(|(_, v)| v.as_str())
-    };
+    let get = |k: &str| last_attr(&attrs, k);
     let contype = get("contype").unwrap_or("1");
     let conaffinity = get("conaffinity").unwrap_or("1");
     let group = get("group").unwrap_or("0");

@@ -125,13 +125,7 @@ impl Ctx<'_> {
         e: &Element,
         attrs: &[(String, String)],
     ) -> Result<(Vec3, Quat), ImportError> {
-        let get = |k: &str| {
-            attrs
-                .iter()
-                .rev()
-                .find(|(a, _)| a == k)
-                .map(|(_, v)| v.as_str())
-        };
+        let get = |k: &str| last_attr(attrs, k);
         let pos = match get("pos") {
             Some(v) => self.fixed::<3>(e, "pos", v)?,
             None => [0.0; 3],
@@ -157,6 +151,15 @@ impl Ctx<'_> {
 }
 
 /// Attributes of a `<geom>` after applying `<default>` classes (main, then the element's class).
+/// The last value of attribute `key` (later entries override earlier ones: defaults first).
+pub(super) fn last_attr<'a>(attrs: &'a [(String, String)], key: &str) -> Option<&'a str> {
+    attrs
+        .iter()
+        .rev()
+        .find(|(a, _)| a == key)
+        .map(|(_, v)| v.as_str())
+}
+
 pub(super) fn geom_attrs(ctx: &Ctx, e: &Element) -> Vec<(String, String)> {
     let mut out = ctx.defaults.get("main").cloned().unwrap_or_default();
     if let Some(c) = e.attr("class")

@@ -120,29 +120,22 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
     );
     let housing = world.bodies.insert(RigidBodyBuilder::fixed().pose(frame));
     let mut colliders = Vec::new();
-    for part in spec.geoms.iter().filter_map(super::shapes::geom_part) {
-        let c = part
-            .builder
-            .friction(IMPORTED_FRICTION)
+    let mut housing_part = |builder: ColliderBuilder, friction: f32| {
+        let c = builder
+            .friction(friction)
             .collision_groups(world_groups())
             .user_data(pack_color(spec.color));
-        colliders.push(
-            world
-                .colliders
-                .insert_with_parent(c, housing, &mut world.bodies),
-        );
+        world
+            .colliders
+            .insert_with_parent(c, housing, &mut world.bodies)
+    };
+    for part in spec.geoms.iter().filter_map(super::shapes::geom_part) {
+        colliders.push(housing_part(part.builder, IMPORTED_FRICTION));
     }
     for b in &spec.boxes {
         let c = ColliderBuilder::cuboid(0.5 * b.size[0], 0.5 * b.size[1], 0.5 * b.size[2])
-            .translation(Vector::from(b.center))
-            .friction(0.8)
-            .collision_groups(world_groups())
-            .user_data(pack_color(spec.color));
-        colliders.push(
-            world
-                .colliders
-                .insert_with_parent(c, housing, &mut world.bodies),
-        );
+            .translation(Vector::from(b.center));
+        colliders.push(housing_part(c, 0.8));
     }
     let mut parts = Vec::new();
     let articulation = match &spec.kind {
