@@ -9,11 +9,11 @@
 //! --toggle-collect='*step_on_batch*'`).
 use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
+use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::dataset::tokenizer::Tokenizer;
-use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
 use std::time::Instant;
 
 fn med(mut v: Vec<f64>) -> f64 {
@@ -251,9 +251,9 @@ pub fn kernel_timing() {
 
 #[allow(dead_code)]
 pub fn router_timing() {
+    use phaselora_policy::router::Router;
     use phaselora_policy::util::model_io::host_vec;
     use phaselora_policy::util::rng::SeededRng;
-    use phaselora_policy::router::Router;
     let dev = Device::flex().autodiff();
     let mut rng = SeededRng::new(0);
     let router = Router::new(128, None, 128, &mut rng, &dev);
@@ -304,9 +304,11 @@ pub fn infer_timing() -> anyhow::Result<()> {
     let mut rng = SeededRng::new(0);
     let (mut a, mut b, mut c, mut d, mut e, mut f, mut g) =
         (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
-    let merger = phaselora_policy::inference::merge::RouteMerger::new(&model).expect("phaselora layers");
-    let host_router =
-        phaselora_policy::inference::host_router::HostRouter::new(model.router.as_ref().expect("router"));
+    let merger =
+        phaselora_policy::inference::merge::RouteMerger::new(&model).expect("phaselora layers");
+    let host_router = phaselora_policy::inference::host_router::HostRouter::new(
+        model.router.as_ref().expect("router"),
+    );
     let history = vec![[0.1f32; 7]; 30];
     let probe = |m: &VlaModel| {
         host_vec(

@@ -31,7 +31,10 @@ fn trimmed_last_prefix_layer_gives_identical_keys_values_and_gradients() {
             let mut loss = None;
             let mut kv_host = Vec::new();
             for (i, (k, v)) in cache.kv.iter().enumerate() {
-                kv_host.push((host_vec(k.clone().flatten::<1>(0, 3)), host_vec(v.clone().flatten::<1>(0, 3))));
+                kv_host.push((
+                    host_vec(k.clone().flatten::<1>(0, 3)),
+                    host_vec(v.clone().flatten::<1>(0, 3)),
+                ));
                 let term = k.clone().sin().sum().mul_scalar(1.0 + i as f32)
                     + v.clone().square().sum().mul_scalar(0.5 + i as f32);
                 loss = Some(match loss {
@@ -63,7 +66,11 @@ fn trimmed_last_prefix_layer_gives_identical_keys_values_and_gradients() {
         }
         // The last layer's unread projections get no gradient in either mode, its k/v do.
         let last = cfg.depth - 1;
-        let has = |name: &str| g_full.iter().any(|g| g.0.starts_with(&format!("prefix_layers.{last}.proj.{name}.")));
+        let has = |name: &str| {
+            g_full.iter().any(|g| {
+                g.0.starts_with(&format!("prefix_layers.{last}.proj.{name}."))
+            })
+        };
         assert!(has("k") && has("v") && !has("q") && !has("down"));
     }
 }

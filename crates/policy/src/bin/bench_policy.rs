@@ -11,13 +11,13 @@
 use anyhow::Result;
 use clap::Parser;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
-use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
-use phaselora_policy::util::device::parse_device;
-use phaselora_policy::model::{PolicyConfig, VlaModel};
-use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::dataset::tokenizer::Tokenizer;
-use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
+use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::util::device::parse_device;
 use std::time::Instant;
 
 #[derive(Parser)]

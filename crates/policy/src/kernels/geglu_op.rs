@@ -56,7 +56,13 @@ simd_dispatch!(forward_body, forward_avx512, forward_avx2, (g: &[f32], u: &[f32]
 /// `dg`, `du` from `dy` (written into `dg`, `du`).
 #[inline(always)]
 fn backward_body(g: &[f32], u: &[f32], dy: &[f32], dg: &mut [f32], du: &mut [f32]) {
-    for i in 0..g.len().min(u.len()).min(dy.len()).min(dg.len()).min(du.len()) {
+    for i in 0..g
+        .len()
+        .min(u.len())
+        .min(dy.len())
+        .min(dg.len())
+        .min(du.len())
+    {
         let (gv, uv, d) = (g[i], u[i], dy[i]);
         let g2 = gv * gv;
         let s = sig(K * gv * (1.0 + C * g2));
@@ -88,12 +94,19 @@ pub fn forward(g: &[f32], u: &[f32]) -> Vec<f32> {
 
 /// Host backward: `(dg, du)` for the output gradient `dy`.
 pub fn backward(g: &[f32], u: &[f32], dy: &[f32]) -> (Vec<f32>, Vec<f32>) {
-    assert!(g.len() == u.len() && g.len() == dy.len(), "geglu: sizes differ");
+    assert!(
+        g.len() == u.len() && g.len() == dy.len(),
+        "geglu: sizes differ"
+    );
     let (mut dg, mut du) = (vec![0.0; g.len()], vec![0.0; g.len()]);
     let is = isa();
     dg.par_chunks_mut(CHUNK)
         .zip(du.par_chunks_mut(CHUNK))
-        .zip(g.par_chunks(CHUNK).zip(u.par_chunks(CHUNK)).zip(dy.par_chunks(CHUNK)))
+        .zip(
+            g.par_chunks(CHUNK)
+                .zip(u.par_chunks(CHUNK))
+                .zip(dy.par_chunks(CHUNK)),
+        )
         .for_each(|((dg, du), ((g, u), dy))| match is {
             // SAFETY: the CPU has the feature (checked by `isa()`).
             #[cfg(target_arch = "x86_64")]
@@ -161,12 +174,18 @@ impl<CS: CheckpointStrategy> GegluBackend for Autodiff<Flex, CS> {
                 assert_eq!(shape, shape_of(up), "geglu: g and u differ in shape");
                 let (gv, uv) = (host(gp), host(up));
                 let out = from_host(forward(&gv, &uv), shape.clone());
-                prep.finish(Saved(Arc::new(Tape { g: gv, u: uv, shape })), out)
+                prep.finish(
+                    Saved(Arc::new(Tape {
+                        g: gv,
+                        u: uv,
+                        shape,
+                    })),
+                    out,
+                )
             }
-            OpsKind::UnTracked(prep) => prep.finish(<Flex as GegluBackend>::geglu(
-                gp.clone(),
-                up.clone(),
-            )),
+            OpsKind::UnTracked(prep) => {
+                prep.finish(<Flex as GegluBackend>::geglu(gp.clone(), up.clone()))
+            }
         }
     }
 }
@@ -217,7 +236,10 @@ mod tests {
         for (name, a, b) in [("y", &f.0, &e.0), ("dg", &f.1, &e.1), ("du", &f.2, &e.2)] {
             assert_eq!(a.len(), b.len());
             for (i, (p, q)) in a.iter().zip(b.iter()).enumerate() {
-                assert!((p - q).abs() <= 2e-5 * (1.0 + q.abs()), "{name}[{i}]: {p} vs {q}");
+                assert!(
+                    (p - q).abs() <= 2e-5 * (1.0 + q.abs()),
+                    "{name}[{i}]: {p} vs {q}"
+                );
             }
         }
         assert_eq!(run(true), f, "not bitwise repeatable");
@@ -227,12 +249,18 @@ mod tests {
         let up = rng.normal_tensor([2, 3, 4], 1.0, &plain);
         let y = super::fused_geglu(gp.clone(), up.clone()).unwrap();
         let r = gelu_tanh(gp).mul(up);
-        for (p, q) in host_vec(y.flatten::<1>(0, 2)).iter().zip(host_vec(r.flatten::<1>(0, 2))) {
+        for (p, q) in host_vec(y.flatten::<1>(0, 2))
+            .iter()
+            .zip(host_vec(r.flatten::<1>(0, 2)))
+        {
             assert!((p - q).abs() <= 2e-5 * (1.0 + q.abs()));
         }
         let g2 = rng.normal_tensor([2, 3, 4], 1.0, &dev).require_grad();
         let u2 = rng.normal_tensor([2, 3, 4], 1.0, &dev);
-        let grads = super::fused_geglu(g2.clone(), u2.clone()).unwrap().sum().backward();
+        let grads = super::fused_geglu(g2.clone(), u2.clone())
+            .unwrap()
+            .sum()
+            .backward();
         assert!(g2.grad(&grads).is_some() && u2.grad(&grads).is_none());
     }
 }
