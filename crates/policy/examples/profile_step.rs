@@ -11,9 +11,10 @@ use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
+use phaselora_policy::model::descriptors::descriptors;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
-use phaselora_policy::train::{TrainConfig, Trainer, compute_loss, descriptors};
+use phaselora_policy::train::{TrainConfig, Trainer, compute_loss};
 use std::time::Instant;
 
 fn med(mut v: Vec<f64>) -> f64 {

@@ -7,12 +7,12 @@ use burn::tensor::Device;
 use common::*;
 use phaselora_policy::adapters::AdapterKind;
 use phaselora_policy::dataset::Observation;
-use phaselora_policy::model::VlaModel;
-use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
-use phaselora_policy::train::optim::collect_grads;
 use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::model::VlaModel;
+use phaselora_policy::train::optim::collect_grads;
+use phaselora_policy::train::{TrainConfig, Trainer, compute_loss};
+use phaselora_policy::util::model_io::{PathMapper, host_vec, is_adapter_path, param_data};
 use phaselora_policy::util::rng::SeededRng;
-use phaselora_policy::train::{Trainer, compute_loss};
 
 #[test]
 fn only_trainable_parameters_change_and_router_gets_both_gradients() {
@@ -309,4 +309,106 @@ fn optimizer_l2_penalty_equals_the_regulariser_in_the_loss() {
         max_diff < 1e-6,
         "optimizer L2 differs from the in-graph term by {max_diff} (effect {max_effect})"
     );
+}
+
+/// `flow_norm`: `padded32` weighs the flow term by 7/32 (the public code's mean over 32 padded
+/// dims), `action_dims` by 1; the reported flow metric is the 7-dim mean either way.
+/// `supervise_both_descriptors`: P-only keeps the E loss in the total by default, drops it when off.
+#[test]
+fn flow_normalisation_and_ablation_supervision_switches() {
+    use phaselora_policy::train::FlowNorm;
+    let (_d, set) = synth("flownorm", 3, 12);
+    let dev = Device::flex().autodiff();
+    let idx: Vec<(usize, usize)> = (0..6).map(|i| set.index[i * 5]).collect();
+    let scalar = |t: burn::tensor::Tensor<1>| host_vec(t)[0];
+    for kind in [
+        AdapterKind::Phaselora,
+        AdapterKind::POnly,
+        AdapterKind::EOnly,
+    ] {
+        let cfg = with_adapter(&tiny(&set), kind);
+        let model = VlaModel::new(&tiny(&set), 1, &dev).attach_adapters(&cfg, 3, &dev);
+        let batch = set.batch(&cfg, &idx, None, &dev).unwrap();
+        let parts = |norm: FlowNorm, both: bool| {
+            let mut t = tc(1, 1e-3);
+            t.flow_norm = norm;
+            t.supervise_both_descriptors = both;
+            let p = compute_loss(&model, &cfg, &t, &batch, &mut SeededRng::new(2));
+            let (tot, flow) = (scalar(p.total), scalar(p.flow));
+            (tot, flow, scalar(p.p.unwrap()), scalar(p.e.unwrap()))
+        };
+        assert_eq!(TrainConfig::default().flow_norm, FlowNorm::Padded32);
+        assert!(TrainConfig::default().supervise_both_descriptors);
+        let (t32, f32_, p, e) = parts(FlowNorm::Padded32, true);
+        let (t7, f7, _, _) = parts(FlowNorm::ActionDims, true);
+        assert_eq!(
+            f32_, f7,
+            "{kind}: the flow metric must not depend on the normalisation"
+        );
+        let sup = 0.5 * p + 0.2 * e;
+        assert!(
+            (t32 - (7.0 / 32.0 * f7 + sup)).abs() < 1e-5,
+            "{kind}: {t32}"
+        );
+        assert!((t7 - (f7 + sup)).abs() < 1e-5, "{kind}: {t7}");
+        let (t_used, ..) = parts(FlowNorm::ActionDims, false);
+        let used = match kind {
+            AdapterKind::POnly => 0.5 * p,
+            AdapterKind::EOnly => 0.2 * e,
+            _ => sup,
+        };
+        assert!((t_used - (f7 + used)).abs() < 1e-5, "{kind}: {t_used}");
+    }
+    // Runs saved before these switches existed load with the old behaviour.
+    let mut old = serde_json::to_value(TrainConfig::default()).unwrap();
+    old.as_object_mut().unwrap().remove("flow_norm");
+    old.as_object_mut()
+        .unwrap()
+        .remove("supervise_both_descriptors");
+    let old: TrainConfig = serde_json::from_value(old).unwrap();
+    assert_eq!(old.flow_norm, FlowNorm::ActionDims);
+    assert!(!old.supervise_both_descriptors);
+}
+
+/// The adapters' auxiliary losses are averaged over the layers that produce them by default
+/// (LoRA-SP on both sides of the tiny model: 2 × 2 × 7 = 28 layers), summed with `Sum`; LoRA-MoE's
+/// load-balancing loss is off unless weighted.
+#[test]
+fn auxiliary_losses_are_averaged_over_layers_and_moe_balance_is_a_switch() {
+    use phaselora_policy::train::{AuxReduction, FlowNorm};
+    let (_d, set) = synth("auxloss", 3, 12);
+    let dev = Device::flex().autodiff();
+    let idx: Vec<(usize, usize)> = (0..6).map(|i| set.index[i * 5]).collect();
+    let scalar = |t: burn::tensor::Tensor<1>| host_vec(t)[0];
+    let aux = |cfg: &phaselora_policy::model::PolicyConfig, red: AuxReduction| {
+        let model = VlaModel::new(&tiny(&set), 1, &dev).attach_adapters(cfg, 3, &dev);
+        let batch = set.batch(cfg, &idx, None, &dev).unwrap();
+        let mut t = tc(1, 1e-3);
+        t.flow_norm = FlowNorm::ActionDims;
+        t.aux_reduction = red;
+        let p = compute_loss(&model, cfg, &t, &batch, &mut SeededRng::new(2));
+        p.aux.map(scalar).unwrap_or(0.0)
+    };
+    assert_eq!(
+        TrainConfig::default().aux_reduction,
+        AuxReduction::MeanOverLayers
+    );
+    let sp = with_adapter(&tiny(&set), AdapterKind::LoraSp);
+    let (sum, mean) = (
+        aux(&sp, AuxReduction::Sum),
+        aux(&sp, AuxReduction::MeanOverLayers),
+    );
+    assert!(
+        sum > 0.0 && (sum / mean - 28.0).abs() < 1e-3,
+        "sum {sum} mean {mean}"
+    );
+    let mut moe = with_adapter(&tiny(&set), AdapterKind::LoraMoe);
+    assert!(
+        aux(&moe, AuxReduction::Sum).abs() < 1e-7,
+        "balance loss must be off by default"
+    );
+    moe.adapter.as_mut().unwrap().moe_balance_weight = 0.01;
+    let b = aux(&moe, AuxReduction::MeanOverLayers);
+    // N Σ f_i P_i ≥ 1 per layer, so the weighted mean is at least 0.01.
+    assert!(b >= 0.01 - 1e-6 && b < 0.04, "{b}");
 }

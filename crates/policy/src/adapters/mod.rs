@@ -1,7 +1,8 @@
 //! Adapters wrapping the frozen linear projections of both transformers.
 //!
-//! The prefix (VLM) side always gets plain LoRA; the action expert gets the method chosen by
-//! [`AdapterKind`]. Every adapter follows Burn's row layout (`y = x W`, `W: [d_in, d_out]`).
+//! The action expert gets the method chosen by [`AdapterKind`]. The prefix (VLM) side gets plain
+//! LoRA, except for the DoRA / LoRA-MoE / LoRA-SP baselines, which replace LoRA on both sides
+//! when [`AdapterSettings::baseline_on_prefix`] is set (the default, as in the paper). Every adapter follows Burn's row layout (`y = x W`, `W: [d_in, d_out]`).
 
 pub mod dora;
 pub mod kind;
@@ -84,8 +85,11 @@ pub struct AdapterCtx {
     pub route: Option<Route>,
     /// Inference mode (LoRA-SP energy pruning, no auxiliary losses).
     pub inference: bool,
-    /// Sum of auxiliary adapter losses collected during the pass.
+    /// Sum of auxiliary adapter losses collected during the pass (LoRA-SP's, LoRA-MoE's
+    /// load-balancing term), already weighted.
     pub aux: Option<Tensor<1>>,
+    /// Number of layers that added to `aux` (to average over layers).
+    pub aux_layers: usize,
 }
 
 impl AdapterCtx {
@@ -95,10 +99,12 @@ impl AdapterCtx {
             route: None,
             inference,
             aux: None,
+            aux_layers: 0,
         }
     }
 
     fn add_aux(&mut self, t: Tensor<1>) {
+        self.aux_layers += 1;
         self.aux = Some(match self.aux.take() {
             Some(a) => a + t,
             None => t,
@@ -119,15 +125,26 @@ pub struct AdapterSettings {
     pub alpha_over_rank: f32,
     /// Std of the Gaussian init of A (0.01).
     pub init_std: f32,
-    /// LoRA-MoE experts.
+    /// LoRA-MoE experts (4; every expert is used for every token: a dense softmax mixture, no
+    /// top-k).
     pub moe_experts: usize,
-    /// LoRA-SP singular-value MLP hidden size (paper 256).
+    /// Weight of LoRA-MoE's Switch-style load-balancing loss `N Σ_i f_i P_i` per layer (0 = off,
+    /// the default: neither the paper nor the public code gives one).
+    #[serde(default)]
+    pub moe_balance_weight: f32,
+    /// LoRA-SP singular-value MLP hidden size (paper 256 at π0.5 scale; see
+    /// [`AdapterSettings::sp_hidden_for`]).
     pub sp_hidden: usize,
     /// LoRA-SP energy threshold (0.9).
     pub sp_energy: f32,
     /// Use the public code's ablation route modes (`(p,1,p)`, `(1,e,e)`, `(p,e,1)`) instead of
     /// dropping the unused terms.
     pub reference_route_modes: bool,
+    /// DoRA / LoRA-MoE / LoRA-SP replace LoRA on the prefix side too (paper's baseline-fairness
+    /// setting; default). Off: the prefix gets plain LoRA for every method (this crate's earlier
+    /// behaviour; also what checkpoints without the field load as).
+    #[serde(default)]
+    pub baseline_on_prefix: bool,
 }
 
 impl AdapterSettings {
@@ -140,10 +157,21 @@ impl AdapterSettings {
             alpha_over_rank: 1.0,
             init_std: 0.01,
             moe_experts: 4,
+            moe_balance_weight: 0.0,
             sp_hidden: 32,
             sp_energy: 0.9,
             reference_route_modes: false,
+            baseline_on_prefix: true,
         }
+    }
+}
+
+impl AdapterSettings {
+    /// LoRA-SP's MLP hidden size for an action expert of width `expert_width`: the paper's 256 at
+    /// π0.5's width 1024, scaled with the width for the smaller presets (tiny 8, small 16, base
+    /// 64), at least 8.
+    pub fn sp_hidden_for(expert_width: usize) -> usize {
+        (256 * expert_width / 1024).max(8)
     }
 }
 
@@ -217,74 +245,69 @@ impl AdaptedLinear {
     ) {
         let [d_in, d_out] = self.dims();
         let alpha_of = |r: usize| s.alpha_over_rank * r as f32;
-        let adapter = match (side, s.kind) {
-            (Side::Prefix, _) | (Side::Expert, AdapterKind::Lora | AdapterKind::HighrankLora) => {
-                let r = if side == Side::Prefix {
-                    ranks.vlm
-                } else {
-                    ranks.expert
-                };
-                Adapter::Lora(lora::LoraAdapter::new(
-                    d_in,
-                    d_out,
+        let (method, r) = match side {
+            Side::Prefix => (s.kind.prefix_kind(s.baseline_on_prefix), ranks.vlm),
+            Side::Expert => (s.kind, ranks.expert),
+        };
+        let adapter =
+            match method {
+                AdapterKind::Lora | AdapterKind::HighrankLora => Adapter::Lora(
+                    lora::LoraAdapter::new(d_in, d_out, r, alpha_of(r), s.init_std, rng, device),
+                ),
+                AdapterKind::ScalarGate => {
+                    Adapter::ScalarGate(scalar_gate::ScalarGateAdapter::new(
+                        d_in,
+                        d_out,
+                        r,
+                        alpha_of(r),
+                        s.init_std,
+                        rng,
+                        device,
+                    ))
+                }
+                AdapterKind::Dora => Adapter::Dora(dora::DoraAdapter::new(
+                    self.weight.val(),
                     r,
                     alpha_of(r),
                     s.init_std,
                     rng,
                     device,
-                ))
-            }
-            (Side::Expert, AdapterKind::ScalarGate) => {
-                Adapter::ScalarGate(scalar_gate::ScalarGateAdapter::new(
+                )),
+                AdapterKind::LoraMoe => Adapter::Moe(
+                    moe::MoeAdapter::new(
+                        d_in,
+                        d_out,
+                        s.moe_experts,
+                        r,
+                        alpha_of(r),
+                        s.init_std,
+                        rng,
+                        device,
+                    )
+                    .with_balance_weight(s.moe_balance_weight),
+                ),
+                AdapterKind::LoraSp => Adapter::Sp(lora_sp::SpAdapter::new(
                     d_in,
                     d_out,
-                    ranks.expert,
-                    alpha_of(ranks.expert),
+                    r,
+                    s.sp_hidden,
+                    alpha_of(r),
+                    s.sp_energy,
                     s.init_std,
                     rng,
                     device,
-                ))
-            }
-            (Side::Expert, AdapterKind::Dora) => Adapter::Dora(dora::DoraAdapter::new(
-                self.weight.val(),
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, AdapterKind::LoraMoe) => Adapter::Moe(moe::MoeAdapter::new(
-                d_in,
-                d_out,
-                s.moe_experts,
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, AdapterKind::LoraSp) => Adapter::Sp(lora_sp::SpAdapter::new(
-                d_in,
-                d_out,
-                ranks.expert,
-                s.sp_hidden,
-                alpha_of(ranks.expert),
-                s.sp_energy,
-                s.init_std,
-                rng,
-                device,
-            )),
-            (Side::Expert, k) => Adapter::PhaseLora(phaselora::PhaseLoraAdapter::new(
-                d_in,
-                d_out,
-                ranks.expert,
-                alpha_of(ranks.expert),
-                s.init_std,
-                k.phase_terms(s.reference_route_modes),
-                rng,
-                device,
-            )),
-        };
+                )),
+                k => Adapter::PhaseLora(phaselora::PhaseLoraAdapter::new(
+                    d_in,
+                    d_out,
+                    r,
+                    alpha_of(r),
+                    s.init_std,
+                    k.phase_terms(s.reference_route_modes),
+                    rng,
+                    device,
+                )),
+            };
         self.adapter = Some(adapter);
     }
 
@@ -305,7 +328,13 @@ impl AdaptedLinear {
                         x.clone(),
                         ctx.route.as_ref().expect("scalar-gate layer needs a route"),
                     ),
-                    Adapter::Moe(m) => m.delta(x.clone()),
+                    Adapter::Moe(m) => {
+                        let (d, aux) = m.delta(x.clone(), ctx.inference);
+                        if let Some(aux) = aux {
+                            ctx.add_aux(aux);
+                        }
+                        d
+                    }
                     Adapter::Sp(sp) => {
                         let (d, aux) = sp.delta(x.clone(), ctx.inference);
                         if let Some(aux) = aux {

@@ -14,12 +14,12 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::checkpoint;
-use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
-use phaselora_policy::util::device::parse_device;
-use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::dataset::tokenizer::Tokenizer;
-use phaselora_policy::train::{TrainConfig, Trainer};
+use phaselora_policy::dataset::{self, EpisodeDataset, TrainingSet};
+use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::{AuxReduction, FlowNorm, TrainConfig, Trainer};
+use phaselora_policy::util::device::parse_device;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -66,6 +66,13 @@ enum Cmd {
         /// state; off by default).
         #[arg(long)]
         state_in_prefix: bool,
+        /// Action horizon H (paper: 10 on LIBERO, 50 in the real-world setting).
+        #[arg(long, default_value_t = 10)]
+        horizon: usize,
+        /// Steps of each chunk executed before replanning (paper: 5 on LIBERO, 10 of 50 in the
+        /// real-world setting); the router history keeps the first 5 of them per chunk.
+        #[arg(long, default_value_t = 5)]
+        execute_steps: usize,
     },
     /// Fine-tune a frozen pretrained base with an adapter on one suite's dataset.
     Finetune {
@@ -89,8 +96,20 @@ enum Cmd {
         /// Feed the state to the router (public code).
         #[arg(long)]
         router_state_input: bool,
+        /// Give the prefix (VLM) side plain LoRA for every method. By default DoRA, LoRA-MoE and
+        /// LoRA-SP replace LoRA on both sides, as in the paper's baseline-fairness setting.
+        #[arg(long)]
+        lora_only_prefix: bool,
+        /// LoRA-SP singular-value MLP hidden size (default: the paper's 256 scaled with the
+        /// expert width, 256 · width / 1024, at least 8: tiny 8, small 16, base 64).
+        #[arg(long)]
+        lora_sp_hidden: Option<usize>,
+        /// LoRA-MoE load-balancing loss weight (Switch-style `N Σ f_i P_i` per layer; 0 = off).
+        #[arg(long, default_value_t = 0.0)]
+        moe_balance_weight: f32,
     },
-    /// Print trainable parameter counts and % for every method (JSON on the last line).
+    /// Print trainable parameter counts for every method, as % of the backbone (the paper's
+    /// Table 1) and of the whole fine-tuned model (JSON on the last line).
     Params {
         /// Preset.
         #[arg(long, default_value = "small")]
@@ -142,6 +161,25 @@ struct RunArgs {
     /// Continue from `<out>/checkpoint` (bitwise-identical continuation).
     #[arg(long)]
     resume: bool,
+    /// Flow-loss normalisation: `padded32` = the public code's mean over 32 padded action dims
+    /// (the paper's loss weights assume it), `action-dims` = mean over the 7 real dims (makes the
+    /// P/E terms 32/7 times weaker relative to the flow term).
+    #[arg(long, value_enum, default_value = "padded32")]
+    flow_norm: FlowNormArg,
+    /// P-only / E-only: supervise only the descriptor the ablation uses (default: both, as in the
+    /// public code).
+    #[arg(long)]
+    drop_unused_supervision: bool,
+    /// Sum the adapters' auxiliary losses (LoRA-SP, LoRA-MoE balance) over the layers instead of
+    /// averaging them.
+    #[arg(long)]
+    aux_sum: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FlowNormArg {
+    Padded32,
+    ActionDims,
 }
 
 impl RunArgs {
@@ -153,6 +191,16 @@ impl RunArgs {
             warmup: self.warmup,
             seed: self.seed,
             augment: !self.no_augment,
+            flow_norm: match self.flow_norm {
+                FlowNormArg::Padded32 => FlowNorm::Padded32,
+                FlowNormArg::ActionDims => FlowNorm::ActionDims,
+            },
+            supervise_both_descriptors: !self.drop_unused_supervision,
+            aux_reduction: if self.aux_sum {
+                AuxReduction::Sum
+            } else {
+                AuxReduction::MeanOverLayers
+            },
             ..TrainConfig::default()
         }
     }
@@ -268,6 +316,8 @@ fn main() -> Result<()> {
         Cmd::Pretrain {
             run: args,
             state_in_prefix,
+            horizon,
+            execute_steps,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -280,6 +330,8 @@ fn main() -> Result<()> {
             let mut cfg = PolicyConfig::preset(&args.preset, cams, h.state_dim, tok.vocab_size())?;
             cfg.max_text_len = tok.max_len;
             cfg.state_in_prefix = state_in_prefix;
+            cfg.horizon = horizon;
+            cfg.execute_steps = execute_steps;
             let set = open_set(&args.data, None, tok)?;
             run_loop(
                 Trainer::pretrain(cfg, args.train_config(), &device)?,
@@ -295,6 +347,9 @@ fn main() -> Result<()> {
             expert_rank,
             reference_route_modes,
             router_state_input,
+            lora_only_prefix,
+            lora_sp_hidden,
+            moe_balance_weight,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -311,6 +366,10 @@ fn main() -> Result<()> {
             let mut cfg = meta.policy.clone();
             let mut s = AdapterSettings::new(kind, vlm_rank, expert_rank);
             s.reference_route_modes = reference_route_modes;
+            s.baseline_on_prefix = !lora_only_prefix;
+            s.sp_hidden =
+                lora_sp_hidden.unwrap_or(AdapterSettings::sp_hidden_for(cfg.expert_width));
+            s.moe_balance_weight = moe_balance_weight;
             cfg.adapter = Some(s);
             cfg.router_state_input = router_state_input;
             let set = open_set(&args.data, None, tok)?;
@@ -334,19 +393,24 @@ fn main() -> Result<()> {
             expert_rank,
         } => {
             let cfg = PolicyConfig::preset(&preset, vec!["base".into(), "wrist".into()], 3, 128)?;
-            let rows = phaselora_policy::analysis::params::table(
-                &cfg,
-                &AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank),
-                &burn::tensor::Device::flex(),
-            );
+            let mut s = AdapterSettings::new(AdapterKind::Phaselora, vlm_rank, expert_rank);
+            s.sp_hidden = AdapterSettings::sp_hidden_for(cfg.expert_width);
+            let rows =
+                phaselora_policy::analysis::params::table(&cfg, &s, &burn::tensor::Device::flex());
             println!(
-                "{:<20} {:>5} {:>5} {:>12} {:>12} {:>8}",
-                "method", "r_vlm", "r_ae", "trainable", "total", "%"
+                "{:<20} {:>5} {:>5} {:>12} {:>12} {:>11} {:>8}",
+                "method", "r_vlm", "r_ae", "trainable", "backbone", "% backbone", "% total"
             );
             for r in &rows {
                 println!(
-                    "{:<20} {:>5} {:>5} {:>12} {:>12} {:>7.2}%",
-                    r.method, r.vlm_rank, r.expert_rank, r.trainable, r.total, r.percent
+                    "{:<20} {:>5} {:>5} {:>12} {:>12} {:>10.2}% {:>7.2}%",
+                    r.method,
+                    r.vlm_rank,
+                    r.expert_rank,
+                    r.trainable,
+                    r.backbone,
+                    r.percent_backbone,
+                    r.percent
                 );
             }
             println!("{}", serde_json::to_string(&rows)?);

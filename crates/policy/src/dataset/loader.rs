@@ -4,12 +4,12 @@ use super::format::RgbImage;
 use super::image::{Augment, patchify};
 use super::reader::EpisodeDataset;
 use super::stats::NormStats;
+use crate::dataset::tokenizer::Tokenizer;
 use crate::error::{PolicyError, Result};
 use crate::model::{ModelInput, PolicyConfig};
-use crate::util::rng::SeededRng;
-use crate::router::{history_features, offline_history};
-use crate::dataset::tokenizer::Tokenizer;
 use crate::router::weak_targets::{WeakTargetConfig, weak_targets};
+use crate::router::{history_features, offline_history};
+use crate::util::rng::SeededRng;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 /// A borrowed sample: images, normalised state, instruction.
@@ -84,7 +84,7 @@ pub fn build_input(
                 }
             }
         }
-        let (ids, mask) = tok.encode(text);
+        let (ids, mask) = tok.encode(text)?;
         tokens.extend(ids.iter().map(|&t| t as i64));
         valid.extend(mask.iter().map(|&m| m as u8 as f32));
         if st.len() != cfg.state_dim {
@@ -165,6 +165,10 @@ impl TrainingSet {
         let mut prepared = Vec::new();
         let mut index = Vec::new();
         for ep in 0..dataset.episodes.len() {
+            let info = &dataset.episodes[ep];
+            tokenizer
+                .check_fits(&info.header.meta.instruction)
+                .map_err(|e| PolicyError::dataset(info.dir.join("episode.json"), e.to_string()))?;
             let sig = dataset.read_signals(ep)?;
             let wt = weak_targets(&sig.actions, &sig.gripper, weak);
             let actions_n = sig
@@ -226,6 +230,18 @@ impl TrainingSet {
         })
     }
 
+    /// The offline router history of step `t` of episode `ep` (normalised actions), as the online
+    /// history would hold it when replanning every `cfg.execute_steps` steps.
+    pub fn history(&self, cfg: &PolicyConfig, ep: usize, t: usize) -> Vec<[f32; 7]> {
+        offline_history(
+            &self.prepared[ep].actions_n,
+            t,
+            cfg.router_history_chunks,
+            cfg.router_chunk_prefix,
+            cfg.execute_steps,
+        )
+    }
+
     /// Builds the batch of samples `idx` (`(episode, step)` pairs).
     pub fn batch(
         &self,
@@ -245,7 +261,7 @@ impl TrainingSet {
                 pr.states_n[t].clone(),
                 self.dataset.episodes[ep].header.meta.instruction.clone(),
             ));
-            hists.push(offline_history(&pr.actions_n, t, cfg.history_len()));
+            hists.push(self.history(cfg, ep, t));
             for k in 0..cfg.horizon {
                 acts.extend_from_slice(&pr.actions_n[(t + k).min(pr.actions_n.len() - 1)]);
             }

@@ -14,7 +14,6 @@
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::gru_kernel::exp_approx;
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
-use crate::util::device::is_flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
@@ -191,9 +190,9 @@ impl<CS: CheckpointStrategy> GegluBackend for Autodiff<Flex, CS> {
 }
 
 /// `gelu_tanh(g) · u` fused (see [`GegluBackend`]), or `None` on devices it is not implemented
-/// for.
+/// for (and inside [`super::with_composed_ops`]).
 pub fn fused_geglu<const D: usize>(g: Tensor<D>, u: Tensor<D>) -> Option<Tensor<D>> {
-    if !is_flex(&g.device()) {
+    if !super::fused_enabled(&g.device()) {
         return None;
     }
     Some(Tensor::from_dispatch(<Dispatch as GegluBackend>::geglu(

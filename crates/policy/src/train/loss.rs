@@ -1,8 +1,10 @@
-//! Training losses (paper eq. 11, App. A.6): flow-matching MSE (mean over `[b, H, 7]`)
+//! Training losses (paper eq. 11, App. A.6): flow-matching MSE (mean over `[b, H, 7]`, times
+//! 7/32 with [`FlowNorm::Padded32`](crate::train::config::FlowNorm), the default)
 //! `+ 0.5 Huber(P̂, P; δ = 0.1) + 0.2 BCE(Ê, E)` (router-supervised methods)
 //! `+ 1e-5 Σ_layers (||B_P||² + ||B_E||² + ||B_PE||²)` (PhaseLoRA family; the public code has no
-//! such term: set `reg_weight = 0` to follow it) `+` LoRA-SP's auxiliary losses. P̂ and Ê are not
-//! detached, so the flow loss also trains the router.
+//! such term: set `reg_weight = 0` to follow it) `+` the adapters' auxiliary losses (LoRA-SP's;
+//! LoRA-MoE's optional load balancing), averaged over the layers by default ([`AuxReduction`]).
+//! P̂ and Ê are not detached, so the flow loss also trains the router.
 //!
 //! The L2 term is not built into the autodiff graph: [`compute_loss`] returns the data terms and
 //! the trainer applies the L2 term through the optimizer as its exact gradient `2λB`, added before
@@ -11,9 +13,10 @@
 
 use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
+use crate::model::descriptors::descriptors;
 use crate::model::{PolicyConfig, VlaModel};
+use crate::train::config::{AuxReduction, TrainConfig};
 use crate::util::rng::SeededRng;
-use crate::train::TrainConfig;
 use burn::tensor::activation::softplus;
 use burn::tensor::{Tensor, TensorData};
 
@@ -28,6 +31,8 @@ pub struct LossParts {
     pub p: Option<Tensor<1>>,
     /// E BCE loss (0 when unsupervised).
     pub e: Option<Tensor<1>>,
+    /// The adapters' auxiliary losses as added to the total (reduced over layers), if any.
+    pub aux: Option<Tensor<1>>,
     /// Predicted descriptors `[b]`, if any.
     pub descriptors: Option<(Tensor<1>, Tensor<1>)>,
 }
@@ -71,47 +76,6 @@ pub fn descriptor_regulariser(model: &VlaModel) -> Option<Tensor<1>> {
         .reduce(|a, b| a + b)
 }
 
-/// Descriptors for a batch: from the router, or random (`random_descriptors`), or none.
-pub fn descriptors(
-    model: &VlaModel,
-    cfg: &PolicyConfig,
-    embeddings: &Tensor<3>,
-    input: &crate::model::ModelInput,
-    rng: &mut SeededRng,
-    train: bool,
-) -> Option<(crate::router::RouterOutput, bool)> {
-    let kind = cfg.adapter.as_ref()?.kind;
-    let device = input.state.device();
-    let b = input.state.dims()[0];
-    if kind == AdapterKind::RandomDescriptors {
-        let p: Vec<f32> = (0..b).map(|_| rng.uniform()).collect();
-        let e: Vec<f32> = (0..b).map(|_| rng.uniform()).collect();
-        let p = Tensor::<1>::from_data(TensorData::new(p, [b]), &device);
-        let e = Tensor::<1>::from_data(TensorData::new(e, [b]), &device);
-        return Some((
-            crate::router::RouterOutput {
-                p_logit: p.clone(),
-                e_logit: e.clone(),
-                p,
-                e,
-            },
-            false,
-        ));
-    }
-    let router = model.router.as_ref()?;
-    let pool = VlaModel::prefix_summary(embeddings, &input.prefix_valid);
-    let dropout = (train && cfg.router_dropout > 0.0).then(|| {
-        let (t, h) = (cfg.history_len(), cfg.router_hidden);
-        let m = rng.keep_mask(b * t * h, 1.0 - cfg.router_dropout);
-        Tensor::<3>::from_data(TensorData::new(m, [b, t, h]), &device)
-    });
-    let state = cfg.router_state_input.then(|| input.state.clone());
-    Some((
-        router.forward(pool, state, input.history.clone(), dropout),
-        true,
-    ))
-}
-
 /// The training loss of a batch (draws noise, τ, dropout and random descriptors from `rng`).
 pub fn compute_loss(
     model: &VlaModel,
@@ -140,12 +104,17 @@ pub fn compute_loss(
     let tau_t = Tensor::<1>::from_data(TensorData::new(tau, [b]), &device);
     let v = model.velocity(&cache, x_tau, tau_t, &mut ctx);
     let flow = (v - u).square().mean();
-    let mut total = flow.clone();
+    let w_flow = tc.flow_norm.weight();
+    let mut total = if w_flow == 1.0 {
+        flow.clone()
+    } else {
+        flow.clone().mul_scalar(w_flow)
+    };
     let (mut lp, mut le) = (None, None);
     if let (Some((d, true)), Some(k)) = (&desc, kind)
         && k.router_supervised()
     {
-        let [use_p, use_e] = match (k, reference) {
+        let [use_p, use_e] = match (k, reference || tc.supervise_both_descriptors) {
             (AdapterKind::POnly, false) => [true, false],
             (AdapterKind::EOnly, false) => [false, true],
             _ => [true, true],
@@ -161,14 +130,19 @@ pub fn compute_loss(
         lp = Some(p_loss);
         le = Some(e_loss);
     }
-    if let Some(aux) = ctx.aux.take() {
-        total = total + aux;
+    let aux = ctx.aux.take().map(|aux| match tc.aux_reduction {
+        AuxReduction::Sum => aux,
+        AuxReduction::MeanOverLayers => aux.div_scalar(ctx.aux_layers.max(1) as f32),
+    });
+    if let Some(aux) = &aux {
+        total = total + aux.clone();
     }
     LossParts {
         total,
         flow,
         p: lp,
         e: le,
+        aux,
         descriptors: desc.map(|(d, _)| (d.p, d.e)),
     }
 }
