@@ -110,7 +110,10 @@ pub fn collect_suite(out: &Path, o: &SuiteOptions<'_>) -> Result<CollectReport> 
             report.skipped.push((name, e.to_string()));
             continue;
         }
-        let mine: Vec<&Value> = lines.iter().filter(|l| l["task"] == name.as_str()).collect();
+        let mine: Vec<&Value> = lines
+            .iter()
+            .filter(|l| l["task"] == name.as_str())
+            .collect();
         let mut attempts = mine.len() as u32;
         let mut kept = mine.iter().filter(|l| l["kept"] == true).count() as u32;
         let have = in_dataset.get(&name).copied().unwrap_or(0);

@@ -239,7 +239,10 @@ mod tests {
             .expect("append");
         // A killed writer leaves half a line.
         let p = dir.join("episodes.jsonl");
-        let mut f = std::fs::OpenOptions::new().append(true).open(&p).expect("f");
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&p)
+            .expect("f");
         write!(f, "{{\"task\": 1, \"init_st").expect("w");
         drop(f);
         let log = EpisodeLog::open(&dir).expect("reopen");
@@ -253,9 +256,7 @@ mod tests {
 
     #[test]
     fn summary_means_and_stds_over_seeds() {
-        let r = |seed: u64, k: usize, ok: bool| {
-            json!({"task": 0, "init_state": k, "seed": seed, "success": ok, "steps": 5})
-        };
+        let r = |seed: u64, k: usize, ok: bool| json!({"task": 0, "init_state": k, "seed": seed, "success": ok, "steps": 5});
         let recs = vec![r(0, 0, true), r(0, 1, true), r(1, 0, true), r(1, 1, false)];
         let s = summarize(&recs, &BTreeMap::new());
         assert!((s["tasks"][0]["success_mean"].as_f64().unwrap() - 0.75).abs() < 1e-12);

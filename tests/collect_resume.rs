@@ -7,7 +7,14 @@ use std::process::Command;
 
 fn collect(out: &std::path::Path, per_task: &str) {
     let st = Command::new(env!("CARGO_BIN_EXE_collect"))
-        .args(["--suite", "libero_object", "--tasks", "1", "--max-attempts", "6"])
+        .args([
+            "--suite",
+            "libero_object",
+            "--tasks",
+            "1",
+            "--max-attempts",
+            "6",
+        ])
         .args(["--per-task", per_task])
         .arg("--out")
         .arg(out)

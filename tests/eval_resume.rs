@@ -6,7 +6,14 @@ use std::process::Command;
 
 fn eval(out: &std::path::Path, trials: &str) {
     let st = Command::new(env!("CARGO_BIN_EXE_eval"))
-        .args(["--suite", "libero_object", "--tasks", "0", "--trials-per-task", trials])
+        .args([
+            "--suite",
+            "libero_object",
+            "--tasks",
+            "0",
+            "--trials-per-task",
+            trials,
+        ])
         .arg("--out")
         .arg(out)
         .status()
@@ -30,7 +37,11 @@ fn a_rerun_skips_done_episodes_and_repairs_a_torn_line() {
     let text = std::fs::read_to_string(&log).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
-    assert_eq!(lines[0], first.trim_end(), "the finished episode is kept as it was");
+    assert_eq!(
+        lines[0],
+        first.trim_end(),
+        "the finished episode is kept as it was"
+    );
     let second: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
     assert_eq!(second["init_state"], 1);
     let summary: serde_json::Value =

@@ -30,7 +30,11 @@ fn plans_switch_on_before_placing_and_place_objects_in_bddl_order() {
     // Its destination is a fixture site.
     assert!(matches!(
         &plan[1].skill,
-        Skill::PickPlace { destination: Destination::Site(_), inside: false, .. }
+        Skill::PickPlace {
+            destination: Destination::Site(_),
+            inside: false,
+            ..
+        }
     ));
     // Close comes after in (LIBERO-10 task 9: in microwave & close microwave).
     let plan = phaselora_sim::expert::plan::plan(&scene("libero_10", 9).spec).unwrap();

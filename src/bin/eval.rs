@@ -69,14 +69,17 @@ fn diag_object(
     scene: &phaselora_sim::scene::SceneFile,
     obs: &phaselora_sim::Observation,
 ) -> Option<[f32; 3]> {
-    let g = scene.goal.iter().find(|g| g.predicate == "on" || g.predicate == "in")?;
+    let g = scene
+        .goal
+        .iter()
+        .find(|g| g.predicate == "on" || g.predicate == "in")?;
     obs.object(g.args.first()?).map(|o| o.position)
 }
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let limit = eval::step_limit(&args.suite)
-        .with_context(|| format!("unknown suite {:?}", args.suite))?;
+    let limit =
+        eval::step_limit(&args.suite).with_context(|| format!("unknown suite {:?}", args.suite))?;
     if args.seeds.is_empty() || args.trials_per_task == 0 {
         bail!("need at least one seed and one trial per task");
     }
@@ -103,15 +106,17 @@ fn main() -> Result<()> {
     let total = tasks.len() * args.trials_per_task * args.seeds.len();
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} elapsed, ETA {eta} {msg}")
-            .expect("template"),
+        ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} episodes, {elapsed} elapsed, ETA {eta} {msg}",
+        )
+        .expect("template"),
     );
     let mut ran = 0u32;
     let start = Instant::now();
     for &task in &tasks {
         let path = scene_path(&args.scenes, &args.suite, task)?;
-        let mut env = TabletopEnv::from_file(&path)
-            .with_context(|| format!("loading {}", path.display()))?;
+        let mut env =
+            TabletopEnv::from_file(&path).with_context(|| format!("loading {}", path.display()))?;
         let scene = env.scene().clone();
         let instruction = scene.spec.instruction.clone();
         if policy.is_none()
@@ -172,7 +177,8 @@ fn main() -> Result<()> {
                             "{steps:3} {:?} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?}",
                             expert.as_ref().and_then(|x| x.last()),
                             expert.as_ref().and_then(|x| x.last_target()),
-                            obs.grasp_site_position.map(|v| (v * 1000.0).round() / 1000.0),
+                            obs.grasp_site_position
+                                .map(|v| (v * 1000.0).round() / 1000.0),
                             o.map(|p| p.map(|v| (v * 1000.0).round() / 1000.0)),
                             obs.finger_positions,
                             obs.gripper_command,
@@ -213,7 +219,10 @@ fn main() -> Result<()> {
         &serde_json::to_string_pretty(&summary)?,
     )?;
     let title = format!("{} with {}", args.suite, args.policy);
-    eval::write_atomic(&args.out.join("summary.md"), &eval::markdown(&title, &summary))?;
+    eval::write_atomic(
+        &args.out.join("summary.md"),
+        &eval::markdown(&title, &summary),
+    )?;
     eprintln!(
         "{ran} episodes run in {:.0} s; summary in {}",
         start.elapsed().as_secs_f64(),

@@ -15,11 +15,11 @@
 pub mod controller;
 mod env;
 pub mod error;
+pub mod expert;
 pub mod obs;
 mod predicates;
 pub mod robot;
 pub mod scene;
-pub mod expert;
 pub mod scripted;
 pub mod visual;
 pub mod world;

@@ -316,7 +316,8 @@ impl PickPlace {
     fn yaw_error(&self, obs: &Observation) -> f32 {
         match (self.yaw_period, obs.object(&self.object)) {
             (Some(period), Some(o)) => wrap(
-                object_yaw(o.quaternion) - closing_axis_yaw(obs.grasp_site_quaternion, self.closing_axis),
+                object_yaw(o.quaternion)
+                    - closing_axis_yaw(obs.grasp_site_quaternion, self.closing_axis),
                 period,
             ),
             _ => 0.0,

@@ -226,7 +226,10 @@ mod tests {
         let g = ObjectGeometry::of(&o);
         assert!(!g.hollow);
         let (dir, w) = g.narrow_side([0.0, 0.0, 0.0, 1.0]).expect("narrow");
-        assert!((w - 0.04).abs() < 1e-6 && dir[0].abs() > 0.99, "{dir:?} {w}");
+        assert!(
+            (w - 0.04).abs() < 1e-6 && dir[0].abs() > 0.99,
+            "{dir:?} {w}"
+        );
         let (lo, hi) = g.world_bounds([1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]);
         assert!((lo[0] - 0.98).abs() < 1e-6 && (hi[2] - 0.05).abs() < 1e-6);
     }

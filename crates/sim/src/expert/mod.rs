@@ -193,20 +193,22 @@ impl GoalExpert {
                     .map(|g| g.world_bounds(o.position, o.quaternion))
             })
             .collect();
-        let view = pick_place::view(
-            g,
-            pose.position,
-            pose.quaternion,
-            obs.grasp_site_position,
+        let hand = pick_place::Hand {
+            site: obs.grasp_site_position,
             closing_dir,
             closing_yaw,
-            self.min_grasp_height,
-            &obstacles,
-        );
+            min_grasp_height: self.min_grasp_height,
+        };
+        let view = pick_place::view(g, pose.position, pose.quaternion, &hand, &obstacles);
         let Some(target) = self.place_target(world, &obs, destination, *inside, &view) else {
             return [0.0; 7];
         };
-        self.last_target = Some([target.xy[0], target.xy[1], target.release_bottom, target.carry_bottom]);
+        self.last_target = Some([
+            target.xy[0],
+            target.xy[1],
+            target.release_bottom,
+            target.carry_bottom,
+        ]);
         let speed = world.robot().finger_speed(world.multibody_joints());
         let (phase, goal, gripper) = pick_place::decide(&obs, speed, &view, &target);
         self.last = Some((i, phase));
@@ -264,7 +266,11 @@ impl GoalExpert {
                 let r = spec.regions.iter().find(|r| &r.name == name)?;
                 let xy = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
                 let half = 0.5 * (r.rect[2] - r.rect[0]).min(r.rect[3] - r.rect[1]);
-                (xy, r.site_z.unwrap_or(table), (0.5 * half).clamp(0.005, 0.02))
+                (
+                    xy,
+                    r.site_z.unwrap_or(table),
+                    (0.5 * half).clamp(0.005, 0.02),
+                )
             }
             Destination::Site(name) => {
                 let s = spec.sites.iter().find(|s| &s.name == name)?;
@@ -310,11 +316,7 @@ impl GoalExpert {
                             ]
                         }),
                 );
-                (
-                    [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])],
-                    hi[2],
-                    0.02,
-                )
+                ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
             }
         };
         let release_bottom = surface + 0.01;

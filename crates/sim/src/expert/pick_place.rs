@@ -79,6 +79,19 @@ fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// The hand at this step.
+#[derive(Debug, Clone, Copy)]
+pub struct Hand {
+    /// Grasp-site position (world).
+    pub site: [f32; 3],
+    /// Horizontal unit direction the fingers close along.
+    pub closing_dir: [f32; 2],
+    /// Its yaw (rad).
+    pub closing_yaw: f32,
+    /// Lowest grasp-site height above an object's bottom (m).
+    pub min_grasp_height: f32,
+}
+
 /// How far an open finger reaches from the grasp site along the closing axis (m).
 const FINGER_REACH: f32 = 0.04;
 /// Clearance below which a finger's landing spot counts as crowded (m).
@@ -90,12 +103,15 @@ pub fn view(
     geometry: &ObjectGeometry,
     position: [f32; 3],
     quat: [f32; 4],
-    site: [f32; 3],
-    closing_dir: [f32; 2],
-    closing_yaw: f32,
-    min_grasp_height: f32,
+    hand: &Hand,
     obstacles: &[([f32; 3], [f32; 3])],
 ) -> ObjectView {
+    let Hand {
+        site,
+        closing_dir,
+        closing_yaw,
+        min_grasp_height,
+    } = *hand;
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
     let height = hi[2] - lo[2];
@@ -140,7 +156,9 @@ pub fn view(
         let depth = (0.5 * height).min(0.02);
         let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
         let yaw = match geometry.narrow_side(quat) {
-            Some((d, _)) => crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI),
+            Some((d, _)) => {
+                crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI)
+            }
             None => 0.0,
         };
         ([c[0], c[1], z], yaw)
@@ -168,7 +186,11 @@ pub fn decide(
         .iter()
         .fold(0.0f32, |m, v| m.max(v.abs()))
         < SETTLED;
-    let centre = [0.5 * (o.lo[0] + o.hi[0]), 0.5 * (o.lo[1] + o.hi[1]), o.lo[2]];
+    let centre = [
+        0.5 * (o.lo[0] + o.hi[0]),
+        0.5 * (o.lo[1] + o.hi[1]),
+        o.lo[2],
+    ];
     let dest = [t.xy[0], t.xy[1], t.release_bottom];
     let off_xy = xy(centre, dest);
     let to_grasp = dist(o.grasp, site);
@@ -196,7 +218,11 @@ pub fn decide(
         } else {
             // Already above the carry height (picked from a cabinet top): keep the height
             // until over the destination.
-            let z = if o.lo[2] > t.carry_bottom { site[2] } else { carry[2] };
+            let z = if o.lo[2] > t.carry_bottom {
+                site[2]
+            } else {
+                carry[2]
+            };
             (Phase::Carry, [carry[0], carry[1], z], 1.0)
         }
     } else {
@@ -218,8 +244,7 @@ pub fn decide(
             // stopped, "close enough" counts.
             let aligned = o.yaw_error.abs() < YAW_ALIGNED || (settled && o.yaw_error.abs() < 0.15);
             let over = err_xy < XY_DESCEND || (settled && err_xy < XY_SETTLED);
-            if to_grasp < TOLERANCE
-                || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
+            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
             {
                 (Phase::Close, o.grasp, 1.0)
             } else if over && aligned {
