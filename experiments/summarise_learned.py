@@ -113,3 +113,33 @@ ax2.set_ylabel("closed-loop success (seeds 100-149)")
 ax2.legend(fontsize=8, loc="lower right")
 fig.tight_layout()
 fig.savefig(f"{run}/learning_curve.png", dpi=90)
+
+# Markdown tables (printed to <run>/tables.md).
+def fmt(r):
+    return "-" if not r else f"{r[0]}/{r[1]} ({100 * r[0] / r[1]:.0f} %)"
+
+lines = ["| task | learned: LoRA fine-tune (final) | same, noise scale 0 | after 250 fine-tune steps | pretrained base, no fine-tune | open-loop replay of seed 5000 / 5001 / 5002 | scripted expert |",
+         "|---|---|---|---|---|---|---|"]
+names = {"spatial": "Spatial-style (`libero_spatial_0`)", "piper": "Piper (`piper_red_cube`)"}
+for t in tasks:
+    T = summary["tasks"][t]
+    rep = " / ".join(fmt(T["replay"][s]) for s in (5000, 5001, 5002))
+    lines.append(f"| {names[t]} | {fmt(T['policy'])} | {fmt(rate(load(f'{run}/eval_noise0_{adapter}_{t}.jsonl')))} | "
+                 f"{fmt(rate(load(f'{run}/eval_250_{adapter}_{t}.jsonl')))} | {fmt(rate(load(f'{run}/eval_base_{t}.jsonl')))} | {rep} | {fmt(T['expert'])} |")
+lines += ["", "| task | episodes | mean max lift (m) | never closed | mean gripper flips | mean blocked-descent steps | mean hover share | mean max orientation drift (rad) | mean final object-target xy (m) |",
+          "|---|---|---|---|---|---|---|---|---|"]
+def drow(label, rows):
+    if not rows:
+        return
+    d = mean_diag(rows)
+    lines.append(f"| {label} | {len(rows)} | {d['max_lift']} | {d['never_closed']} | {d['gripper_flips']} | {d['blocked_descent_steps']} | {d['hover_share']} | {d['max_orientation_drift']} | {d['final_object_target_xy']} |")
+for t in tasks:
+    pol = load(f"{run}/eval_{adapter}_{t}.jsonl") or []
+    drow(f"{t}: expert", load(f"{run}/expert_{t}.jsonl"))
+    drow(f"{t}: learned, successes", [r for r in pol if r["success"]])
+    drow(f"{t}: learned, failures", [r for r in pol if not r["success"]])
+drow("old PhaseLoRA checkpoint (runs/spatial_phaselora), seeds 5000-5005", load(f"{run}/diagnose_old/old_phaselora_seeds5000.jsonl"))
+lines += ["", "| stage | CPU seconds |", "|---|---|"]
+for k, v in cpu.items():
+    lines.append(f"| {k} | {v:.1f} |")
+open(f"{run}/tables.md", "w").write("\n".join(lines) + "\n")
