@@ -1,5 +1,11 @@
-//! Glue for the workbench's binaries: recording scripted demonstrations from the simulator and
-//! converting simulator observations into policy observations. This is the one place where the
-//! simulator, the renderer and the policy meet; none of them depends on another through here.
+//! Glue for the workbench's binaries: recording scripted demonstrations from the simulator,
+//! converting simulator observations into policy observations, feeding rollouts to the Rerun
+//! recorder, per-step rollout records and their update-direction analysis (`analyze`). This is
+//! the one place where the simulator, the renderer, the policy and the recorder meet; none of
+//! them depends on another through here.
 
+pub mod analysis;
 pub mod demo;
+pub mod interrupt;
+pub mod recording;
+pub mod records;

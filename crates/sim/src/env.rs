@@ -43,6 +43,7 @@ pub struct TabletopEnv {
     action_space: Space,
     observation_space: Space,
     renderer: Option<Box<dyn CameraRenderer>>,
+    events: Option<crate::events::EventDetector>,
 }
 
 /// Loads a scene file and wraps its env in a [`TimeLimit`] of the scene's `max_episode_steps`.
@@ -81,6 +82,7 @@ impl TabletopEnv {
             action_space,
             observation_space,
             renderer: None,
+            events: None,
         }
     }
 
@@ -209,6 +211,7 @@ impl Env for TabletopEnv {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
         let world = World::new(self.scene.clone(), &self.description, &mut self.rng)?;
+        self.events = Some(crate::events::EventDetector::new(&world));
         self.world = Some(world);
         let obs = self.observe()?;
         let mut info = Info::new();
@@ -245,8 +248,11 @@ impl Env for TabletopEnv {
         let report = world.control_step(&a);
         let success = world.success();
         let time = world.time();
-        let obs = self.observe()?;
+        let detector = self.events.get_or_insert_with(|| crate::events::EventDetector::new(world));
+        let events = detector.update(world, a[6]);
         let mut info = Info::new();
+        crate::events::report(&events, detector.held(world), &mut info);
+        let obs = self.observe()?;
         info.insert("success".into(), InfoValue::Bool(success));
         info.insert("action_clipped".into(), InfoValue::Bool(clipped));
         info.insert(

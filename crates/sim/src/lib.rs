@@ -14,6 +14,7 @@
 pub mod controller;
 mod env;
 pub mod error;
+pub mod events;
 pub mod obs;
 mod predicates;
 pub mod robot;

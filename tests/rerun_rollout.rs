@@ -1,0 +1,91 @@
+//! `rollout --rerun` end to end with the scripted expert: the `.rrd` reads back with one row per
+//! control step, values equal the per-step records, the footer is written, also after Ctrl-C.
+
+mod common;
+use common::repo;
+use phaselora::records;
+use phaselora_viz::{paths, read_rrd};
+use std::process::Command;
+
+fn out_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("phaselora_rollout_{}_{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn scripted_rollout_recording_matches_its_records() {
+    let d = out_dir("scripted");
+    let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
+    let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .args(["--scene", "scenes/piper_red_cube.toml", "--episodes", "2", "--seed", "3"])
+        .arg("--rerun")
+        .arg(&rrd)
+        .arg("--records")
+        .arg(&jsonl)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (meta, steps) = records::read(&jsonl).unwrap();
+    assert_eq!(meta.adapter, "scripted");
+    assert!(steps.len() > 20);
+    let s = read_rrd(&rrd).unwrap();
+    assert!(s.complete && s.has_blueprint);
+    let n = steps.len();
+    assert_eq!(s.rows(paths::ACTION, paths::STEP), n);
+    assert_eq!(s.rows(paths::GRIPPER_OPENING, paths::STEP), n);
+    assert_eq!(s.rows(paths::EE, paths::STEP), n);
+    assert_eq!(s.rows(&paths::shape(0), paths::STEP), n);
+    // The expert's policy parts are absent.
+    assert!(s.entity(paths::DT_MEDIAN).is_none() && s.entity(paths::P_HAT).is_none());
+    // The gripper command round-trips, step by step (global step = index in the records).
+    let cmd = &s.entity(paths::GRIPPER_COMMAND).unwrap().scalars;
+    for (i, r) in steps.iter().enumerate() {
+        assert_eq!(cmd[&(i as i64)], vec![r.gripper as f64], "step {i}");
+    }
+    // Every simulator event is in the text log; the expert's grasp is one of them.
+    let events: usize = steps.iter().map(|r| r.events.len()).sum();
+    assert!(steps.iter().any(|r| r.events.iter().any(|e| e.starts_with("grasp:"))));
+    assert_eq!(s.rows(paths::EVENT_LOG, paths::STEP), events + 2);
+    assert!(s.rows(&paths::lane("phase"), paths::STEP) >= 2 * 5);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_finalises_the_recording() {
+    let d = out_dir("ctrlc");
+    let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .args(["--scene", "scenes/piper_red_cube.toml", "--episodes", "200"])
+        .arg("--rerun")
+        .arg(&rrd)
+        .arg("--records")
+        .arg(&jsonl)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first finished episode line, then interrupt.
+    use std::io::BufRead;
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    loop {
+        let l = lines.next().expect("rollout ended early").unwrap();
+        if l.starts_with("episode") {
+            break;
+        }
+    }
+    // SAFETY: sending SIGINT to our own child process.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "an interrupted rollout reports failure");
+    let s = read_rrd(&rrd).unwrap();
+    assert!(s.complete, "no footer after Ctrl-C");
+    let (_, steps) = records::read(&jsonl).unwrap();
+    assert_eq!(s.rows(paths::ACTION, paths::STEP), steps.len());
+    assert!(steps.len() < 200 * 50, "it stopped early");
+    std::fs::remove_dir_all(&d).ok();
+}
