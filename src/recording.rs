@@ -53,7 +53,8 @@ pub fn scene_meshes(world: &World) -> Vec<MeshData> {
                     let aabb = shape.compute_local_aabb();
                     let half = 0.5 * (aabb.maxs - aabb.mins);
                     let centre = 0.5 * (aabb.maxs + aabb.mins);
-                    let (p, t) = phaselora_sim::rapier3d::parry::shape::Cuboid::new(half).to_trimesh();
+                    let (p, t) =
+                        phaselora_sim::rapier3d::parry::shape::Cuboid::new(half).to_trimesh();
                     (p.into_iter().map(|x| x + centre).collect(), t)
                 }
             };

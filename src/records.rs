@@ -115,14 +115,23 @@ pub fn read(path: &Path) -> Result<(RunMeta, Vec<StepRecord>)> {
         if line.trim().is_empty() {
             continue;
         }
-        let l: Line = serde_json::from_str(&line)
-            .with_context(|| format!("{} line {}: not a meta or step record", path.display(), i + 1))?;
+        let l: Line = serde_json::from_str(&line).with_context(|| {
+            format!(
+                "{} line {}: not a meta or step record",
+                path.display(),
+                i + 1
+            )
+        })?;
         match l {
             Line::Meta(m) if meta.is_none() && steps.is_empty() => meta = Some(m),
             Line::Meta(_) => bail!("{} line {}: a second meta record", path.display(), i + 1),
             Line::Step(s) => {
                 if meta.is_none() {
-                    bail!("{} line {}: step before the meta record", path.display(), i + 1);
+                    bail!(
+                        "{} line {}: step before the meta record",
+                        path.display(),
+                        i + 1
+                    );
                 }
                 steps.push(s);
             }
@@ -139,7 +148,11 @@ pub fn suite_of(scene: &str) -> String {
         return scene.to_owned();
     };
     let mut parts: Vec<&str> = rest.split('_').collect();
-    if parts.len() > 1 && parts.last().is_some_and(|p| p.chars().all(|c| c.is_ascii_digit())) {
+    if parts.len() > 1
+        && parts
+            .last()
+            .is_some_and(|p| p.chars().all(|c| c.is_ascii_digit()))
+    {
         parts.pop();
     }
     parts.join("_")

@@ -24,8 +24,15 @@ fn tracker_d_t_equals_the_dense_update_distance() {
     let kind = policy.cfg.adapter.as_ref().unwrap().kind;
     let mut tracker = DirectionTracker::new(&policy);
     let names = tracker.layer_names();
-    assert!(!names.is_empty() && names.len() <= policy.cfg.depth * 7, "{names:?}");
-    assert_eq!(tracker.query(Some(0.2), Some(0.9)), None, "no d_t at the first query");
+    assert!(
+        !names.is_empty() && names.len() <= policy.cfg.depth * 7,
+        "{names:?}"
+    );
+    assert_eq!(
+        tracker.query(Some(0.2), Some(0.9)),
+        None,
+        "no d_t at the first query"
+    );
     let d = tracker.query(Some(0.7), Some(0.1)).unwrap();
     let layers = expert_updates(&policy.model);
     let mut max_d = 0.0f64;
@@ -33,10 +40,16 @@ fn tracker_d_t_equals_the_dense_update_distance() {
         let (a, bs) = u.factors(kind, 0.2, 0.9, false);
         let (_, bt) = u.factors(kind, 0.7, 0.1, false);
         let want = dense_distance(&a, &bt, &bs);
-        assert!((*got as f64 - want).abs() < 1e-4 + 1e-3 * want, "{got} vs {want}");
+        assert!(
+            (*got as f64 - want).abs() < 1e-4 + 1e-3 * want,
+            "{got} vs {want}"
+        );
         max_d = max_d.max(want);
     }
-    assert!(max_d > 1e-4, "the descriptors change the direction: {max_d}");
+    assert!(
+        max_d > 1e-4,
+        "the descriptors change the direction: {max_d}"
+    );
     // Same descriptors again: no change of direction.
     let same = tracker.query(Some(0.7), Some(0.1)).unwrap();
     assert!(same.iter().all(|v| v.abs() < 1e-4), "{same:?}");

@@ -89,7 +89,11 @@ fn scripted_pick_place_gives_one_grasp_release_place_in_the_right_phases() {
             let release = steps_with(&recs, "release:");
             let place = steps_with(&recs, "place:");
             assert_eq!(grasp.len(), 1, "{scene} seed {seed}: grasps at {grasp:?}");
-            assert_eq!(release.len(), 1, "{scene} seed {seed}: releases at {release:?}");
+            assert_eq!(
+                release.len(),
+                1,
+                "{scene} seed {seed}: releases at {release:?}"
+            );
             assert_eq!(place.len(), 1, "{scene} seed {seed}: places at {place:?}");
             assert!(steps_with(&recs, "drop:").is_empty());
             let (g, r, p) = (grasp[0], release[0], place[0]);
@@ -111,9 +115,7 @@ fn scripted_pick_place_gives_one_grasp_release_place_in_the_right_phases() {
             if !object.is_empty() {
                 assert_eq!(recs[g].events, vec![format!("grasp:{object}")]);
                 assert!(
-                    recs[p]
-                        .events
-                        .contains(&format!("place:{object}@{target}")),
+                    recs[p].events.contains(&format!("place:{object}@{target}")),
                     "{:?}",
                     recs[p].events
                 );

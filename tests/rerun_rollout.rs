@@ -19,7 +19,14 @@ fn scripted_rollout_recording_matches_its_records() {
     let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
     let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
         .current_dir(repo(""))
-        .args(["--scene", "scenes/piper_red_cube.toml", "--episodes", "2", "--seed", "3"])
+        .args([
+            "--scene",
+            "scenes/piper_red_cube.toml",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+        ])
         .arg("--rerun")
         .arg(&rrd)
         .arg("--records")
@@ -46,7 +53,11 @@ fn scripted_rollout_recording_matches_its_records() {
     }
     // Every simulator event is in the text log; the expert's grasp is one of them.
     let events: usize = steps.iter().map(|r| r.events.len()).sum();
-    assert!(steps.iter().any(|r| r.events.iter().any(|e| e.starts_with("grasp:"))));
+    assert!(
+        steps
+            .iter()
+            .any(|r| r.events.iter().any(|e| e.starts_with("grasp:")))
+    );
     assert_eq!(s.rows(paths::EVENT_LOG, paths::STEP), events + 2);
     assert!(s.rows(&paths::lane("phase"), paths::STEP) >= 2 * 5);
     std::fs::remove_dir_all(&d).ok();

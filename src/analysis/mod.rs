@@ -29,7 +29,11 @@ pub enum Axis {
 
 /// Median of the finite values; `None` for none.
 pub fn median(v: &[f32]) -> Option<f64> {
-    let mut s: Vec<f64> = v.iter().filter(|x| x.is_finite()).map(|&x| x as f64).collect();
+    let mut s: Vec<f64> = v
+        .iter()
+        .filter(|x| x.is_finite())
+        .map(|&x| x as f64)
+        .collect();
     if s.is_empty() {
         return None;
     }
@@ -226,7 +230,8 @@ fn fmt_pct(v: Option<f64>) -> String {
 }
 
 fn fmt_ratio(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.2}×")).unwrap_or_else(|| "n/a".into())
+    v.map(|x| format!("{x:.2}×"))
+        .unwrap_or_else(|| "n/a".into())
 }
 
 /// Markdown tables in the layout of the paper's Table 4, one per policy.
@@ -268,19 +273,34 @@ pub fn markdown(a: &Analysis) -> String {
             }
             out.push('\n');
         };
-        row(&mut out, "Descriptor alignment", "Spearman ρ(d_t, \\|ΔP̂_t\\|)", &|g| fmt_rho(g.rho_p));
-        row(&mut out, "", "Spearman ρ(d_t, \\|ΔÊ_t\\|)", &|g| fmt_rho(g.rho_e));
-        row(&mut out, "Transition enrichment", "High-d_t near transitions", &|g| {
-            fmt_pct(g.high_near)
+        row(
+            &mut out,
+            "Descriptor alignment",
+            "Spearman ρ(d_t, \\|ΔP̂_t\\|)",
+            &|g| fmt_rho(g.rho_p),
+        );
+        row(&mut out, "", "Spearman ρ(d_t, \\|ΔÊ_t\\|)", &|g| {
+            fmt_rho(g.rho_e)
         });
-        row(&mut out, "", "High-d_t outside transitions", &|g| fmt_pct(g.high_outside));
+        row(
+            &mut out,
+            "Transition enrichment",
+            "High-d_t near transitions",
+            &|g| fmt_pct(g.high_near),
+        );
+        row(&mut out, "", "High-d_t outside transitions", &|g| {
+            fmt_pct(g.high_outside)
+        });
         row(&mut out, "", "Enrichment", &|g| fmt_ratio(g.enrichment));
         row(&mut out, "Counts", "episodes / valid timesteps", &|g| {
             format!("{} / {}", g.episodes, g.valid_steps)
         });
-        row(&mut out, "", "transitions / near / outside timesteps", &|g| {
-            format!("{} / {} / {}", g.transitions, g.near_steps, g.outside_steps)
-        });
+        row(
+            &mut out,
+            "",
+            "transitions / near / outside timesteps",
+            &|g| format!("{} / {} / {}", g.transitions, g.near_steps, g.outside_steps),
+        );
         out.push('\n');
     }
     out
@@ -297,7 +317,11 @@ mod tests {
             query_step,
             p_hat: query_step.then_some(p),
             e_hat: query_step.then_some(p),
-            d_t: if query_step { d.map(|v| vec![v, v + 1.0, v - 1.0]) } else { None },
+            d_t: if query_step {
+                d.map(|v| vec![v, v + 1.0, v - 1.0])
+            } else {
+                None
+            },
             ..StepRecord::default()
         }
     }
@@ -307,7 +331,15 @@ mod tests {
     #[test]
     fn query_and_step_axes_place_values_and_transitions() {
         let mut steps: Vec<StepRecord> = (0..10)
-            .map(|s| rec(s, s / 5, s % 5 == 0, (s == 5).then_some(0.5), s as f32 * 0.1))
+            .map(|s| {
+                rec(
+                    s,
+                    s / 5,
+                    s % 5 == 0,
+                    (s == 5).then_some(0.5),
+                    s as f32 * 0.1,
+                )
+            })
             .collect();
         steps[7].events = vec!["gripper_close".into()];
         let eps = episodes(&steps);
@@ -336,7 +368,15 @@ mod tests {
             execute_steps: 5,
         };
         let steps: Vec<StepRecord> = (0..50)
-            .map(|s| rec(s, s / 5, s % 5 == 0, (s >= 5).then_some((s % 7) as f32), s as f32))
+            .map(|s| {
+                rec(
+                    s,
+                    s / 5,
+                    s % 5 == 0,
+                    (s >= 5).then_some((s % 7) as f32),
+                    s as f32,
+                )
+            })
             .collect();
         let a = analyse(&[(meta, steps)], Axis::Queries, Params::default());
         let md = markdown(&a);

@@ -144,7 +144,8 @@ impl Canvas {
         {
             let f = std::fs::File::create(&tmp)
                 .with_context(|| format!("creating {}", tmp.display()))?;
-            let mut enc = png::Encoder::new(std::io::BufWriter::new(f), self.w as u32, self.h as u32);
+            let mut enc =
+                png::Encoder::new(std::io::BufWriter::new(f), self.w as u32, self.h as u32);
             enc.set_color(png::ColorType::Rgb);
             enc.set_depth(png::BitDepth::Eight);
             let mut w = enc.write_header()?;
@@ -164,7 +165,11 @@ pub fn colormap(v: f64) -> Rgb {
         [94.0, 201.0, 98.0],
         [253.0, 231.0, 37.0],
     ];
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let x = v * 4.0;
     let i = (x.floor() as usize).min(3);
     let f = x - i as f64;
@@ -233,14 +238,13 @@ pub fn fig3(f: &Fig3) -> Canvas {
     c.text(20, 12, f.title, 2, black);
     let nl = f.layers.len().max(1);
     let nt = f.d.first().map(|r| r.len()).unwrap_or(0).max(1);
-    let vmax = f
-        .d
-        .iter()
-        .flatten()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max)
-        .max(1e-9);
+    let vmax =
+        f.d.iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max)
+            .max(1e-9);
     // Heatmap.
     let (hx, hy, hw, hh) = (130i64, 60i64, 470i64, 470i64);
     for (l, row) in f.d.iter().enumerate() {
@@ -266,7 +270,13 @@ pub fn fig3(f: &Fig3) -> Canvas {
     for e in f.events {
         let (col, dash, _) = event_style(&e.kind);
         let x = hx as f64 + (e.t + 0.5) / nt as f64 * hw as f64;
-        c.line((x, (hy + hh) as f64), (x, (hy + hh + 8) as f64), 2, col, dash);
+        c.line(
+            (x, (hy + hh) as f64),
+            (x, (hy + hh + 8) as f64),
+            2,
+            col,
+            dash,
+        );
     }
     axis_ticks(&mut c, hx, hy + hh, hw, nt as f64, f.axis);
     c.text(hx, hy - 14, "D_T: LAYERS X TIME", 1, black);
@@ -294,13 +304,12 @@ pub fn fig3(f: &Fig3) -> Canvas {
     }
     let median: Vec<f64> = (0..nt)
         .map(|t| {
-            let col: Vec<f32> = f
-                .d
-                .iter()
-                .filter_map(|r| r.get(t).copied())
-                .filter(|v| v.is_finite())
-                .map(|v| v as f32)
-                .collect();
+            let col: Vec<f32> =
+                f.d.iter()
+                    .filter_map(|r| r.get(t).copied())
+                    .filter(|v| v.is_finite())
+                    .map(|v| v as f32)
+                    .collect();
             super::median(&col).unwrap_or(f64::NAN)
         })
         .collect();
@@ -319,7 +328,13 @@ pub fn fig3(f: &Fig3) -> Canvas {
     let y = ly + lh + 36;
     for kind in ["grasp", "release", "place", "drop", "gripper"] {
         let (col, dash, t) = event_style(kind);
-        c.line((x as f64, y as f64 + 3.0), (x as f64 + 20.0, y as f64 + 3.0), t.max(2), col, dash);
+        c.line(
+            (x as f64, y as f64 + 3.0),
+            (x as f64 + 20.0, y as f64 + 3.0),
+            t.max(2),
+            col,
+            dash,
+        );
         x += 26;
         let label = if kind == "gripper" {
             "gripper transition"
@@ -361,10 +376,22 @@ fn axis_ticks(c: &mut Canvas, x: i64, y: i64, w: i64, n: f64, label: &str) {
         let px = x + ((t as f64 + 0.5) / n * w as f64) as i64;
         c.rect(px, y, 1, 4, [0, 0, 0]);
         let s = t.to_string();
-        c.text(px - Canvas::text_width(&s, 1) / 2, y + 6, &s, 1, [80, 80, 80]);
+        c.text(
+            px - Canvas::text_width(&s, 1) / 2,
+            y + 6,
+            &s,
+            1,
+            [80, 80, 80],
+        );
         t += step;
     }
-    c.text(x + w / 2 - Canvas::text_width(label, 1) / 2, y + 18, label, 1, [0, 0, 0]);
+    c.text(
+        x + w / 2 - Canvas::text_width(label, 1) / 2,
+        y + 18,
+        label,
+        1,
+        [0, 0, 0],
+    );
 }
 
 #[cfg(test)]

@@ -131,7 +131,10 @@ pub fn top_threshold(values: &[f64], top: f64) -> Option<f64> {
 /// group (the paper: top 10% of timesteps within each suite).
 pub fn group_stats(seqs: &[&Sequence], p: Params) -> GroupStats {
     let threshold = {
-        let all: Vec<f64> = seqs.iter().flat_map(|s| s.score.iter().flatten().copied()).collect();
+        let all: Vec<f64> = seqs
+            .iter()
+            .flat_map(|s| s.score.iter().flatten().copied())
+            .collect();
         top_threshold(&all, p.top)
     };
     group_stats_with(seqs, p, |_| threshold)
@@ -164,11 +167,7 @@ fn group_stats_with(
         let thr = threshold_of(i);
         any_threshold |= thr.is_some();
         g.transitions += s.transitions.len();
-        let near = |t: usize| {
-            s.transitions
-                .iter()
-                .any(|&c| t.abs_diff(c) <= p.window)
-        };
+        let near = |t: usize| s.transitions.iter().any(|&c| t.abs_diff(c) <= p.window);
         for (t, score) in s.score.iter().enumerate() {
             let Some(x) = *score else { continue };
             g.valid_steps += 1;
@@ -228,8 +227,14 @@ mod tests {
     #[test]
     fn spearman_known_values() {
         // Monotone: +1 / -1 whatever the spacing.
-        assert!(close(spearman(&[1.0, 2.0, 3.0, 4.0], &[1.0, 10.0, 100.0, 1e4]).unwrap(), 1.0));
-        assert!(close(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]).unwrap(), -1.0));
+        assert!(close(
+            spearman(&[1.0, 2.0, 3.0, 4.0], &[1.0, 10.0, 100.0, 1e4]).unwrap(),
+            1.0
+        ));
+        assert!(close(
+            spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]).unwrap(),
+            -1.0
+        ));
         // Without ties rho = 1 - 6 Σd² / (n(n²-1)): ranks of y (2,1,4,3,5): Σd² = 4, n = 5.
         let r = spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[2.0, 1.0, 4.0, 3.0, 5.0]).unwrap();
         assert!(close(r, 1.0 - 6.0 * 4.0 / 120.0), "{r}");
@@ -269,7 +274,13 @@ mod tests {
             de: vec![None; 21],
             transitions: vec![10],
         };
-        let g = group_stats(&[&s], Params { top: 0.1, window: 2 });
+        let g = group_stats(
+            &[&s],
+            Params {
+                top: 0.1,
+                window: 2,
+            },
+        );
         assert_eq!(g.valid_steps, 20);
         assert_eq!(g.threshold, Some(0.9));
         assert_eq!(g.high_steps, 2);
@@ -294,7 +305,13 @@ mod tests {
             de: vec![None; 20],
             transitions: vec![4],
         };
-        let g = group_stats(&[&s], Params { top: 0.1, window: 1 });
+        let g = group_stats(
+            &[&s],
+            Params {
+                top: 0.1,
+                window: 1,
+            },
+        );
         assert_eq!(g.high_steps, 3);
         // near = 3, 4, 5 (2 high of 3), outside 17 steps (1 high).
         assert!(close(g.high_near.unwrap(), 2.0 / 3.0));
@@ -344,7 +361,15 @@ mod tests {
             de: vec![None; 2],
             transitions: vec![],
         };
-        let g = pooled_stats(&[&a, &b], &[0, 1], &[Some(2.0), Some(20.0)], Params { top: 0.5, window: 0 });
+        let g = pooled_stats(
+            &[&a, &b],
+            &[0, 1],
+            &[Some(2.0), Some(20.0)],
+            Params {
+                top: 0.5,
+                window: 0,
+            },
+        );
         assert_eq!(g.high_steps, 2);
         assert_eq!((g.near_steps, g.outside_steps), (1, 3));
         assert!(close(g.high_near.unwrap(), 1.0));

@@ -104,10 +104,7 @@ fn plot(meta: &RunMeta, steps: &[StepRecord], args: &Args) -> Result<Option<Path
     for r in ep.iter() {
         for e in &r.events {
             let kind = e.split(':').next().unwrap_or(e).to_owned();
-            events.push(EventMark {
-                t: col_of(r),
-                kind,
-            });
+            events.push(EventMark { t: col_of(r), kind });
         }
     }
     let success = ep.iter().any(|r| r.success);

@@ -248,7 +248,9 @@ impl Env for TabletopEnv {
         let report = world.control_step(&a);
         let success = world.success();
         let time = world.time();
-        let detector = self.events.get_or_insert_with(|| crate::events::EventDetector::new(world));
+        let detector = self
+            .events
+            .get_or_insert_with(|| crate::events::EventDetector::new(world));
         let events = detector.update(world, a[6]);
         let mut info = Info::new();
         crate::events::report(&events, detector.held(world), &mut info);

@@ -261,10 +261,7 @@ fn resting_place(world: &World, i: usize) -> (EventKind, String) {
         .iter()
         .find(|g| g.args.first() == Some(name) && world.predicate_holds(g))
     {
-        return (
-            EventKind::Place,
-            g.args.get(1).cloned().unwrap_or_default(),
-        );
+        return (EventKind::Place, g.args.get(1).cloned().unwrap_or_default());
     }
     let s = supports(world, i);
     match s.iter().find(|n| *n != "table") {

@@ -18,7 +18,7 @@ pub use blueprint::fig3_blueprint;
 pub use error::VizError;
 pub use readback::{EntityRows, RrdSummary, read_rrd};
 pub use recorder::{
-    DirectionInfo, MeshData, Pose, QueryData, RecordingOptions, Recorder, Sink, StepData, paths,
+    DirectionInfo, MeshData, Pose, QueryData, Recorder, RecordingOptions, Sink, StepData, paths,
 };
 /// Re-export of the SDK, for tools that log extra entities.
 pub use rerun;

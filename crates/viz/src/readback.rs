@@ -59,8 +59,9 @@ pub fn read_rrd(path: &Path) -> Result<RrdSummary, VizError> {
     let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
     let n = bytes.len();
     let complete = n >= 12 && &bytes[n - 12..n - 8] == b"RRF2" && &bytes[n - 8..n - 4] == b"FOOT";
-    let stores = ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::ALL_DISABLED, &mut &bytes[..])
-        .map_err(|e| err(format!("{e:#}")))?;
+    let stores =
+        ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::ALL_DISABLED, &mut &bytes[..])
+            .map_err(|e| err(format!("{e:#}")))?;
     let mut summary = RrdSummary {
         complete,
         stores: stores.len(),

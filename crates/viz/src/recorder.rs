@@ -215,7 +215,10 @@ impl Recorder {
                 "viewer (is a `rerun` binary on PATH?)".to_owned(),
                 builder.spawn(),
             ),
-            Sink::Connect(url) => (format!("connection to {url}"), builder.connect_grpc_opts(url)),
+            Sink::Connect(url) => (
+                format!("connection to {url}"),
+                builder.connect_grpc_opts(url),
+            ),
         };
         let rec = res.map_err(|source| VizError::Open { sink: what, source })?;
         let mut r = Self {
@@ -279,9 +282,11 @@ impl Recorder {
                 "Adapter `{adapter}` is static: ΔW does not depend on the query, so d_t = 0 \
                  at every query (logged as `dt/median` = 0)."
             ),
-            DirectionInfo::NoPolicy => "The scripted expert: no policy, no descriptors and no d_t; \
+            DirectionInfo::NoPolicy => {
+                "The scripted expert: no policy, no descriptors and no d_t; \
                  everything else (cameras, scene, actions, events) is logged."
-                .to_owned(),
+                    .to_owned()
+            }
         };
         rec.log_static(paths::NOTE, &rerun::TextDocument::new(note))
             .map_err(log_err(paths::NOTE))?;
@@ -290,7 +295,9 @@ impl Recorder {
                 let p = paths::dt_layer(l);
                 rec.log_static(
                     p.as_str(),
-                    &rerun::SeriesLines::new().with_names([l.as_str()]).with_widths([1.0f32]),
+                    &rerun::SeriesLines::new()
+                        .with_names([l.as_str()])
+                        .with_widths([1.0f32]),
                 )
                 .map_err(log_err(&p))?;
             }
@@ -306,11 +313,31 @@ impl Recorder {
             .map_err(log_err(paths::DT_MEDIAN))?;
             for (kind, color, marker) in [
                 ("grasp", [20, 160, 60], rerun::components::MarkerShape::Up),
-                ("release", [200, 40, 40], rerun::components::MarkerShape::Down),
-                ("place", [40, 80, 220], rerun::components::MarkerShape::Diamond),
-                ("drop", [120, 120, 120], rerun::components::MarkerShape::Cross),
-                ("gripper_close", [20, 160, 60], rerun::components::MarkerShape::Circle),
-                ("gripper_open", [200, 40, 40], rerun::components::MarkerShape::Circle),
+                (
+                    "release",
+                    [200, 40, 40],
+                    rerun::components::MarkerShape::Down,
+                ),
+                (
+                    "place",
+                    [40, 80, 220],
+                    rerun::components::MarkerShape::Diamond,
+                ),
+                (
+                    "drop",
+                    [120, 120, 120],
+                    rerun::components::MarkerShape::Cross,
+                ),
+                (
+                    "gripper_close",
+                    [20, 160, 60],
+                    rerun::components::MarkerShape::Circle,
+                ),
+                (
+                    "gripper_open",
+                    [200, 40, 40],
+                    rerun::components::MarkerShape::Circle,
+                ),
             ] {
                 let p = paths::dt_event(kind);
                 rec.log_static(
@@ -342,11 +369,8 @@ impl Recorder {
             )
             .map_err(log_err(&p))?;
         }
-        rec.log_static(
-            paths::EE,
-            &rerun::TransformAxes3D::new(0.05f32),
-        )
-        .map_err(log_err(paths::EE))?;
+        rec.log_static(paths::EE, &rerun::TransformAxes3D::new(0.05f32))
+            .map_err(log_err(paths::EE))?;
         self.shapes = shapes.len();
         Ok(())
     }
@@ -461,8 +485,11 @@ impl Recorder {
                     bytes.len()
                 )));
             }
-            rec.log(p.as_str(), &rerun::Image::from_rgb24(bytes.to_vec(), [*w, *h]))
-                .map_err(log_err(&p))?;
+            rec.log(
+                p.as_str(),
+                &rerun::Image::from_rgb24(bytes.to_vec(), [*w, *h]),
+            )
+            .map_err(log_err(&p))?;
         }
         if !s.poses.is_empty() && s.poses.len() != self.shapes {
             return Err(VizError::Data(format!(
@@ -481,7 +508,8 @@ impl Recorder {
         )
         .map_err(log_err(paths::ACTION))?;
         if let Some(ee) = &s.ee {
-            rec.log(paths::EE, &transform(ee)).map_err(log_err(paths::EE))?;
+            rec.log(paths::EE, &transform(ee))
+                .map_err(log_err(paths::EE))?;
             rec.log(
                 paths::EE_POSITION,
                 &rerun::Scalars::new(ee.translation.iter().map(|&a| a as f64)),
@@ -552,7 +580,8 @@ impl Recorder {
     /// Flushes and closes the sink (for a file: writes the footer).
     pub fn finish(mut self) -> Result<(), VizError> {
         let rec = self.rec.take().expect("present until finish");
-        rec.flush_blocking().map_err(|e| VizError::Flush(e.to_string()))?;
+        rec.flush_blocking()
+            .map_err(|e| VizError::Flush(e.to_string()))?;
         drop(rec);
         Ok(())
     }
