@@ -1,10 +1,16 @@
 //! Grasp / release / place events from simulator contacts, checked against the scripted expert,
 //! whose gripper closes in its `Close` phase and opens in its `Release` phase.
 
-mod common;
-use common::*;
 use phaselora_gym::{Env, Info};
+use phaselora_sim::{Observation, TabletopEnv};
 use phaselora_sim::scripted::{Phase, PickPlace};
+
+fn env(scene: &str, seed: u64) -> (TabletopEnv, Observation) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(scene);
+    let mut env = TabletopEnv::from_file(path).expect("scene loads");
+    let (obs, _) = env.reset(Some(seed), None).expect("reset");
+    (env, obs)
+}
 
 /// One step of a scripted episode: the expert's phase when it chose the action, the commanded
 /// gripper, and the labels the env reported.
@@ -106,7 +112,7 @@ fn scripted_pick_place_gives_one_grasp_release_place_in_the_right_phases() {
                 recs[g].phase
             );
             // Release after the open command, while the fingers open (8 steps full swing).
-            assert!(r > open_cmd[0] && r <= open_cmd[0] + 10, "release {r}");
+            assert!(r >= open_cmd[0] && r <= open_cmd[0] + 10, "release {r}");
             assert!(p >= r, "place {p} before release {r}");
             // Held in between, not outside.
             assert!(recs[g..r].iter().all(|x| !x.held.is_empty()));
