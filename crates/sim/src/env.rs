@@ -45,6 +45,7 @@ pub struct TabletopEnv {
     observation_space: Space,
     renderer: Option<Box<dyn CameraRenderer>>,
     init_states: Option<Arc<crate::world::InitStates>>,
+    events: Option<crate::events::EventDetector>,
 }
 
 /// Loads a scene file and wraps its env in a [`TimeLimit`] of the scene's `max_episode_steps`.
@@ -84,6 +85,7 @@ impl TabletopEnv {
             observation_space,
             renderer: None,
             init_states: None,
+            events: None,
         }
     }
 
@@ -263,6 +265,7 @@ impl Env for TabletopEnv {
                 })?;
             world.apply_init_state(state, &path)?;
         }
+        self.events = Some(crate::events::EventDetector::new(&world));
         self.world = Some(world);
         let obs = self.observe()?;
         let mut info = Info::new();
@@ -299,8 +302,13 @@ impl Env for TabletopEnv {
         let report = world.control_step(&a);
         let success = world.success();
         let time = world.time();
-        let obs = self.observe()?;
+        let detector = self
+            .events
+            .get_or_insert_with(|| crate::events::EventDetector::new(world));
+        let events = detector.update(world, a[6]);
         let mut info = Info::new();
+        crate::events::report(&events, detector.held(world), &mut info);
+        let obs = self.observe()?;
         info.insert("success".into(), InfoValue::Bool(success));
         info.insert("action_clipped".into(), InfoValue::Bool(clipped));
         info.insert(

@@ -16,6 +16,7 @@ pub mod controller;
 mod env;
 pub mod error;
 pub mod expert;
+pub mod events;
 pub mod obs;
 mod predicates;
 pub mod robot;
