@@ -7,8 +7,9 @@ use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::analysis::update_direction::{LayerUpdate, direction_distance, expert_updates};
 use phaselora_sim::World;
 use phaselora_sim::rapier3d::parry::shape::{Shape, TypedShape};
-use phaselora_sim::rapier3d::prelude::Pose as RPose;
+use phaselora_sim::rapier3d::prelude::{ColliderHandle, Pose as RPose};
 use phaselora_viz::{DirectionInfo, MeshData, Pose};
+use std::collections::HashMap;
 
 /// Segments around round shapes in the 3D view.
 const ROUND: u32 = 16;
@@ -20,28 +21,79 @@ fn pose(p: &RPose) -> Pose {
     }
 }
 
-/// The leaf shapes of a world's colliders (compounds walked part by part), with world poses.
-fn leaves(world: &World) -> Vec<(&dyn Shape, RPose, [f32; 3])> {
+/// Keeps entity-path characters: ASCII alphanumerics, `_`, `-`; others become `_`.
+fn clean(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// What each collider belongs to, by collider index: `robot/<link>`, `objects/<name>`,
+/// `fixtures/<name>`, `table`, else `other`.
+fn owners(world: &World) -> HashMap<u32, String> {
+    let mut m = HashMap::new();
+    let mut put = |h: &ColliderHandle, owner: String| {
+        m.entry(h.into_raw_parts().0).or_insert(owner);
+    };
+    put(&world.table_collider(), "table".to_owned());
+    for l in &world.robot().loaded.links {
+        for h in &l.colliders {
+            put(h, format!("robot/{}", clean(&l.name)));
+        }
+    }
+    for o in world.objects() {
+        for h in &o.colliders {
+            put(h, format!("objects/{}", clean(&o.name)));
+        }
+    }
+    for f in world.fixtures() {
+        for h in &f.colliders {
+            put(h, format!("fixtures/{}", clean(&f.name)));
+        }
+    }
+    m
+}
+
+/// One leaf shape of a collider: shape, world pose, colour and entity name.
+type Leaf<'a> = (&'a dyn Shape, RPose, [f32; 3], String);
+
+/// The leaf shapes of a world's colliders (compounds walked part by part), with world poses
+/// and names `<owner>/<k>` (k counts the owner's leaves: `robot/link3/0`, `table/0`).
+fn leaves(world: &World) -> Vec<Leaf<'_>> {
+    let owner = owners(world);
+    let mut count: HashMap<String, usize> = HashMap::new();
+    let mut name = |id: u32| {
+        let o = owner.get(&id).cloned().unwrap_or_else(|| "other".to_owned());
+        let k = count.entry(o.clone()).or_default();
+        *k += 1;
+        format!("{o}/{}", *k - 1)
+    };
     let mut out = Vec::new();
     for v in world.visual_shapes() {
         match v.shape.as_typed_shape() {
             TypedShape::Compound(c) => {
                 for (local, part) in c.shapes() {
-                    out.push((part.as_ref(), v.pose * *local, v.color));
+                    out.push((part.as_ref(), v.pose * *local, v.color, name(v.id)));
                 }
             }
-            _ => out.push((v.shape, v.pose, v.color)),
+            _ => out.push((v.shape, v.pose, v.color, name(v.id))),
         }
     }
     out
 }
 
-/// One triangle mesh (local frame) per leaf collider shape; boxes stand in for shapes without
-/// a tessellation (height fields, ...).
+/// One triangle mesh (local frame) per leaf collider shape, named by the robot link, object or
+/// fixture it belongs to; boxes stand in for shapes without a tessellation (height fields, ...).
 pub fn scene_meshes(world: &World) -> Vec<MeshData> {
     leaves(world)
         .into_iter()
-        .map(|(shape, _, color)| {
+        .map(|(shape, _, color, name)| {
             let (pts, tris) = match shape.as_typed_shape() {
                 TypedShape::Cuboid(c) => c.to_trimesh(),
                 TypedShape::ConvexPolyhedron(p) => p.to_trimesh(),
@@ -59,6 +111,7 @@ pub fn scene_meshes(world: &World) -> Vec<MeshData> {
                 }
             };
             MeshData {
+                name,
                 vertices: pts.into_iter().map(|p| p.into()).collect(),
                 triangles: tris,
                 color,
@@ -69,7 +122,7 @@ pub fn scene_meshes(world: &World) -> Vec<MeshData> {
 
 /// World pose of every mesh of [`scene_meshes`], same order.
 pub fn scene_poses(world: &World) -> Vec<Pose> {
-    leaves(world).iter().map(|(_, p, _)| pose(p)).collect()
+    leaves(world).iter().map(|(_, p, _, _)| pose(p)).collect()
 }
 
 /// The grasp site's pose.

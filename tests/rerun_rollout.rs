@@ -43,7 +43,21 @@ fn scripted_rollout_recording_matches_its_records() {
     assert_eq!(s.rows(paths::ACTION, paths::STEP), n);
     assert_eq!(s.rows(paths::GRIPPER_OPENING, paths::STEP), n);
     assert_eq!(s.rows(paths::EE, paths::STEP), n);
-    assert_eq!(s.rows(&paths::shape(0), paths::STEP), n);
+    // The 3D scene: every collider, named by what it belongs to, posed at every step.
+    for shape in ["table/0", "objects/red_cube/0", "objects/yellow_plate/0"] {
+        let p = paths::shape(shape);
+        assert_eq!(s.rows(&p, paths::STEP), n, "{p}");
+        assert_eq!(s.entity(&p).unwrap().static_rows, 1, "{p} has no mesh");
+    }
+    let links = s
+        .entities
+        .iter()
+        .filter(|(k, e)| k.starts_with("/world/robot/") && e.static_rows == 1)
+        .count();
+    assert!(links >= 6, "{links} robot link shapes");
+    // Camera images at every step (the scene declares agentview and wrist).
+    assert_eq!(s.rows(&paths::camera("agentview"), paths::STEP), n);
+    assert_eq!(s.rows(&paths::camera("wrist"), paths::STEP), n);
     // The expert's policy parts are absent.
     assert!(s.entity(paths::DT_MEDIAN).is_none() && s.entity(paths::P_HAT).is_none());
     // The gripper command round-trips, step by step (global step = index in the records).
@@ -98,5 +112,27 @@ fn ctrl_c_finalises_the_recording() {
     let (_, steps) = records::read(&jsonl).unwrap();
     assert_eq!(s.rows(paths::ACTION, paths::STEP), steps.len());
     assert!(steps.len() < 200 * 50, "it stopped early");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn an_error_after_the_recording_opened_still_finalises_it() {
+    let d = out_dir("error");
+    let rrd = d.join("out.rrd");
+    // The records file cannot be created: rollout fails after the recorder was opened.
+    let out = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .args(["--scene", "scenes/piper_red_cube.toml", "--episodes", "1"])
+        .arg("--rerun")
+        .arg(&rrd)
+        .arg("--records")
+        .arg(d.join("no/such/dir/out.jsonl"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("records file"), "{err}");
+    let s = read_rrd(&rrd).unwrap();
+    assert!(s.complete && s.has_blueprint, "no footer after an error");
     std::fs::remove_dir_all(&d).ok();
 }

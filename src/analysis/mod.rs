@@ -292,6 +292,12 @@ pub fn markdown(a: &Analysis) -> String {
             fmt_pct(g.high_outside)
         });
         row(&mut out, "", "Enrichment", &|g| fmt_ratio(g.enrichment));
+        row(&mut out, "Scale", "median / max timestep score", &|g| {
+            match (g.score_median, g.score_max) {
+                (Some(a), Some(b)) => format!("{a:.2e} / {b:.2e}"),
+                _ => "n/a".into(),
+            }
+        });
         row(&mut out, "Counts", "episodes / valid timesteps", &|g| {
             format!("{} / {}", g.episodes, g.valid_steps)
         });
@@ -354,6 +360,64 @@ mod tests {
         assert_eq!(s.score[5], Some(0.5));
         assert_eq!(s.dp[3], Some(0.0));
         assert_eq!(s.transitions, vec![7]);
+    }
+
+    /// End to end from records: 21 queries of 5 steps; scores (q mod 4) / 8 with ties, 1.0 at
+    /// query 9 and 0.875 at query 17; a gripper transition at step 52 (query 10). Window 2:
+    /// near = queries 8..=12 (5), outside 15; top 10 % of 20 valid = the 2 largest, one near,
+    /// one outside: shares 1/5 and 1/15, enrichment 3. |ΔP̂| = 2 score (same ranks, ties
+    /// included: ρ = 1), |ΔÊ| = 4 - score (ρ = -1). Dyadic values keep every sum exact in f32.
+    #[test]
+    fn records_give_known_spearman_and_enrichment() {
+        let score = |q: u32| match q {
+            9 => 1.0,
+            17 => 0.875,
+            _ => (q % 4) as f32 / 8.0,
+        };
+        let (mut p, mut e) = (0.0f32, 0.0f32);
+        let mut steps = Vec::new();
+        for s in 0..105u32 {
+            let q = s / 5;
+            let mut r = rec(s, q, s % 5 == 0, (q > 0).then(|| score(q)), 0.0);
+            if r.query_step {
+                if q > 0 {
+                    p += 2.0 * score(q);
+                    e += 4.0 - score(q);
+                }
+                r.p_hat = Some(p);
+                r.e_hat = Some(e);
+            }
+            if s == 52 {
+                r.events = vec!["gripper_close".into(), "grasp:bowl".into()];
+            }
+            steps.push(r);
+        }
+        let meta = RunMeta {
+            label: "synthetic".into(),
+            suite: "spatial".into(),
+            scene: "libero_spatial_0".into(),
+            policy: None,
+            adapter: "phaselora".into(),
+            layers: vec!["a".into(), "b".into(), "c".into()],
+            execute_steps: 5,
+        };
+        let params = Params {
+            top: 0.1,
+            window: 2,
+        };
+        let a = analyse(&[(meta, steps)], Axis::Queries, params);
+        let g = &a.policies[0].suites["spatial"];
+        assert_eq!(g.valid_steps, 20);
+        assert_eq!(g.rho_samples, 20);
+        assert!((g.rho_p.unwrap() - 1.0).abs() < 1e-12, "{:?}", g.rho_p);
+        assert!((g.rho_e.unwrap() + 1.0).abs() < 1e-12, "{:?}", g.rho_e);
+        assert_eq!(g.threshold, Some(0.875));
+        assert_eq!(g.transitions, 1);
+        assert_eq!((g.near_steps, g.outside_steps, g.high_steps), (5, 15, 2));
+        assert!((g.high_near.unwrap() - 0.2).abs() < 1e-12);
+        assert!((g.high_outside.unwrap() - 1.0 / 15.0).abs() < 1e-12);
+        assert!((g.enrichment.unwrap() - 3.0).abs() < 1e-12);
+        assert_eq!(a.policies[0].overall, *g, "one suite: overall = the suite");
     }
 
     #[test]

@@ -92,6 +92,10 @@ pub struct GroupStats {
     pub high_outside: Option<f64>,
     /// `high_near / high_outside`.
     pub enrichment: Option<f64>,
+    /// Median of the valid timestep scores (their scale: float32 rounding is ~1e-7).
+    pub score_median: Option<f64>,
+    /// Largest valid timestep score.
+    pub score_max: Option<f64>,
 }
 
 /// Parameters of the enrichment analysis.
@@ -163,6 +167,7 @@ fn group_stats_with(
     let (mut xs, mut ps, mut es) = (Vec::new(), Vec::new(), Vec::new());
     let mut any_threshold = false;
     let (mut hn, mut ho) = (0usize, 0usize);
+    let mut scores = Vec::new();
     for (i, s) in seqs.iter().enumerate() {
         let thr = threshold_of(i);
         any_threshold |= thr.is_some();
@@ -171,6 +176,7 @@ fn group_stats_with(
         for (t, score) in s.score.iter().enumerate() {
             let Some(x) = *score else { continue };
             g.valid_steps += 1;
+            scores.push(x);
             if let (Some(dp), Some(de)) = (
                 s.dp.get(t).copied().flatten(),
                 s.de.get(t).copied().flatten(),
@@ -190,6 +196,12 @@ fn group_stats_with(
             }
         }
     }
+    scores.sort_by(f64::total_cmp);
+    g.score_max = scores.last().copied();
+    g.score_median = (!scores.is_empty()).then(|| {
+        let n = scores.len();
+        0.5 * (scores[(n - 1) / 2] + scores[n / 2])
+    });
     g.rho_samples = xs.len();
     g.rho_p = spearman(&xs, &ps);
     g.rho_e = spearman(&xs, &es);
@@ -289,6 +301,7 @@ mod tests {
         assert!(close(g.high_outside.unwrap(), 1.0 / 15.0));
         assert!(close(g.enrichment.unwrap(), 3.0));
         assert_eq!(g.rho_p, None); // no descriptor changes given
+        assert_eq!(g.score_max, Some(1.0));
     }
 
     /// Ties at the threshold are all high: scores 1, 1, 1 and seventeen 0s with top 10%
@@ -313,6 +326,7 @@ mod tests {
             },
         );
         assert_eq!(g.high_steps, 3);
+        assert_eq!((g.score_median, g.score_max), (Some(0.0), Some(1.0)));
         // near = 3, 4, 5 (2 high of 3), outside 17 steps (1 high).
         assert!(close(g.high_near.unwrap(), 2.0 / 3.0));
         assert!(close(g.high_outside.unwrap(), 1.0 / 17.0));

@@ -2,7 +2,8 @@
 //! left; the camera frames top right; bottom right, tabs with the per-layer d_t (median and
 //! event markers), the 3D scene, descriptors, action and gripper, event lanes and the event log.
 
-use crate::recorder::{DirectionInfo, RecordingOptions, paths};
+use crate::data::{DirectionInfo, RecordingOptions};
+use crate::paths;
 use rerun::blueprint::{
     Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, StateTimelineView, Tabs,
     TensorView, TextDocumentView, TextLogView, TimeSeriesView, Vertical,

@@ -10,15 +10,16 @@
 //! [`QueryData`] and [`MeshData`]).
 
 mod blueprint;
+mod data;
 mod error;
+pub mod paths;
 mod readback;
 mod recorder;
 
 pub use blueprint::fig3_blueprint;
 pub use error::VizError;
 pub use readback::{EntityRows, RrdSummary, read_rrd};
-pub use recorder::{
-    DirectionInfo, MeshData, Pose, QueryData, Recorder, RecordingOptions, Sink, StepData, paths,
-};
+pub use data::{DirectionInfo, MeshData, Pose, QueryData, RecordingOptions, Sink, StepData};
+pub use recorder::Recorder;
 /// Re-export of the SDK, for tools that log extra entities.
 pub use rerun;

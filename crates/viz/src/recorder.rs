@@ -5,163 +5,10 @@
 //! `query` (global policy-query index) on the rows of policy queries. The `.rrd` footer is
 //! written when the recorder is finished or dropped (also while unwinding from an error).
 
+use crate::data::{DirectionInfo, MeshData, Pose, QueryData, RecordingOptions, Sink, StepData};
 use crate::error::VizError;
+use crate::paths;
 use rerun::{RecordingStream, RecordingStreamBuilder};
-use std::path::PathBuf;
-
-/// Entity paths and timeline names.
-pub mod paths {
-    /// Control-step timeline.
-    pub const STEP: &str = "step";
-    /// Policy-query timeline.
-    pub const QUERY: &str = "query";
-    /// 7-D action, one series per entry.
-    pub const ACTION: &str = "action";
-    /// End-effector (grasp site) frame in the 3D scene.
-    pub const EE: &str = "world/ee";
-    /// End-effector position, three series.
-    pub const EE_POSITION: &str = "ee/position";
-    /// Commanded gripper action.
-    pub const GRIPPER_COMMAND: &str = "gripper/command";
-    /// The simulator's rate-limited internal gripper command.
-    pub const GRIPPER_INTERNAL: &str = "gripper/internal";
-    /// Finger opening (m).
-    pub const GRIPPER_OPENING: &str = "gripper/opening";
-    /// Router descriptor P̂.
-    pub const P_HAT: &str = "descriptors/p_hat";
-    /// Router descriptor Ê.
-    pub const E_HAT: &str = "descriptors/e_hat";
-    /// Across-layer median of d_t.
-    pub const DT_MEDIAN: &str = "dt/median";
-    /// Layers x queries d_t of the current episode.
-    pub const DT_HEATMAP: &str = "heatmap/d_t";
-    /// Text log of events and episode starts.
-    pub const EVENT_LOG: &str = "events/log";
-    /// Text document explaining what d_t means for this policy.
-    pub const NOTE: &str = "policy/note";
-
-    /// Camera image.
-    pub fn camera(name: &str) -> String {
-        format!("camera/{name}")
-    }
-    /// d_t of one adapted layer (`layer_02.q` -> `dt/layers/layer_02_q`).
-    pub fn dt_layer(layer: &str) -> String {
-        let clean: String = layer
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-            .collect();
-        format!("dt/layers/{clean}")
-    }
-    /// Event markers of one kind in the d_t plot.
-    pub fn dt_event(kind: &str) -> String {
-        format!("dt/events/{kind}")
-    }
-    /// A state lane (`gripper`, `held`, `phase`).
-    pub fn lane(name: &str) -> String {
-        format!("events/lanes/{name}")
-    }
-    /// One collider mesh of the 3D scene.
-    pub fn shape(i: usize) -> String {
-        format!("world/shapes/{i:03}")
-    }
-}
-
-/// Where the recording goes.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Sink {
-    /// An `.rrd` file.
-    File(PathBuf),
-    /// A viewer spawned from the `rerun` binary on PATH.
-    Spawn,
-    /// A running viewer's gRPC URL (`rerun+http://127.0.0.1:9876/proxy`).
-    Connect(String),
-}
-
-/// What d_t is for this policy.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum DirectionInfo {
-    /// A descriptor-conditioned adapter: the adapted layers' names, in order.
-    Layers {
-        /// Adapter kind (`phaselora`, `scalar_gate`...).
-        adapter: String,
-        /// Layer names.
-        layers: Vec<String>,
-    },
-    /// A static adapter (or none): ΔW does not depend on the query, so d_t = 0.
-    Static {
-        /// Adapter kind, or `none`.
-        adapter: String,
-    },
-    /// No learned policy (the scripted expert): nothing policy-related is logged.
-    NoPolicy,
-}
-
-/// Options of a recording.
-#[derive(Debug, Clone)]
-pub struct RecordingOptions {
-    /// Rerun application id.
-    pub application_id: String,
-    /// Recording name shown in the viewer.
-    pub recording_name: String,
-    /// Camera names (for the blueprint).
-    pub cameras: Vec<String>,
-    /// What d_t is.
-    pub direction: DirectionInfo,
-}
-
-/// A rigid pose: translation and unit quaternion `[x, y, z, w]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    /// Translation (m).
-    pub translation: [f32; 3],
-    /// Rotation quaternion `[x, y, z, w]`.
-    pub rotation: [f32; 4],
-}
-
-/// One collider as a triangle mesh in its local frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MeshData {
-    /// Vertices.
-    pub vertices: Vec<[f32; 3]>,
-    /// Counter-clockwise triangles.
-    pub triangles: Vec<[u32; 3]>,
-    /// Linear RGB colour in [0, 1].
-    pub color: [f32; 3],
-}
-
-/// What one control step logs.
-#[derive(Debug, Clone, Default)]
-pub struct StepData<'a> {
-    /// Camera images `(name, width, height, RGB8 bytes)`.
-    pub images: Vec<(&'a str, u32, u32, &'a [u8])>,
-    /// World pose of every shape given to [`Recorder::log_scene`], same order.
-    pub poses: &'a [Pose],
-    /// The executed action.
-    pub action: [f32; 7],
-    /// End-effector pose after the step.
-    pub ee: Option<Pose>,
-    /// The simulator's internal gripper command.
-    pub gripper_internal: f32,
-    /// Finger opening (m).
-    pub gripper_opening: f32,
-    /// Event labels of the step (`grasp:bowl`, `gripper_close`...).
-    pub events: &'a [String],
-    /// Held object after the step.
-    pub held: Option<&'a str>,
-    /// The scripted expert's phase, if any.
-    pub phase: Option<&'a str>,
-}
-
-/// What one policy query logs.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct QueryData<'a> {
-    /// P̂.
-    pub p_hat: Option<f32>,
-    /// Ê.
-    pub e_hat: Option<f32>,
-    /// d_t per adapted layer against the previous query of the episode (`None` at its first).
-    pub d_t: Option<&'a [f32]>,
-}
 
 /// A live recording.
 pub struct Recorder {
@@ -171,7 +18,8 @@ pub struct Recorder {
     query: i64,
     /// Queries logged in the current episode.
     episode_queries: usize,
-    shapes: usize,
+    /// Entity paths of the scene's shapes, in [`StepData::poses`] order.
+    shapes: Vec<String>,
     /// d_t columns of the current episode (one per query after the first).
     heat: Vec<Vec<f32>>,
     last_phase: Option<String>,
@@ -205,7 +53,9 @@ const ACTION_NAMES: [&str; 7] = ["dx", "dy", "dz", "drx", "dry", "drz", "gripper
 impl Recorder {
     /// Opens the sink, sends the Fig. 3 blueprint and the static styling.
     pub fn new(opts: &RecordingOptions, sink: &Sink) -> Result<Self, VizError> {
-        let builder = RecordingStreamBuilder::new(opts.application_id.as_str())
+        let app = rerun::ApplicationId::try_new(opts.application_id.clone())
+            .map_err(|e| VizError::Data(format!("application id: {e}")))?;
+        let builder = RecordingStreamBuilder::new(app)
             .recording_name(opts.recording_name.clone())
             .send_properties(false)
             .with_blueprint(crate::blueprint::fig3_blueprint(opts));
@@ -227,7 +77,7 @@ impl Recorder {
             step: 0,
             query: 0,
             episode_queries: 0,
-            shapes: 0,
+            shapes: Vec::new(),
             heat: Vec::new(),
             last_phase: None,
             last_held: None,
@@ -358,8 +208,12 @@ impl Recorder {
     /// then places them.
     pub fn log_scene(&mut self, shapes: &[MeshData]) -> Result<(), VizError> {
         let rec = self.rec();
-        for (i, m) in shapes.iter().enumerate() {
-            let p = paths::shape(i);
+        let mut names = Vec::with_capacity(shapes.len());
+        for m in shapes {
+            let p = paths::shape(&m.name);
+            if names.contains(&p) {
+                return Err(VizError::Data(format!("two scene shapes named {p}")));
+            }
             let c = m.color.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8);
             rec.log_static(
                 p.as_str(),
@@ -368,10 +222,11 @@ impl Recorder {
                     .with_albedo_factor(rerun::Rgba32::from_rgb(c[0], c[1], c[2])),
             )
             .map_err(log_err(&p))?;
+            names.push(p);
         }
         rec.log_static(paths::EE, &rerun::TransformAxes3D::new(0.05f32))
             .map_err(log_err(paths::EE))?;
-        self.shapes = shapes.len();
+        self.shapes = names;
         Ok(())
     }
 
@@ -491,16 +346,15 @@ impl Recorder {
             )
             .map_err(log_err(&p))?;
         }
-        if !s.poses.is_empty() && s.poses.len() != self.shapes {
+        if !s.poses.is_empty() && s.poses.len() != self.shapes.len() {
             return Err(VizError::Data(format!(
                 "{} poses for {} scene shapes",
                 s.poses.len(),
-                self.shapes
+                self.shapes.len()
             )));
         }
-        for (i, pose) in s.poses.iter().enumerate() {
-            let p = paths::shape(i);
-            rec.log(p.as_str(), &transform(pose)).map_err(log_err(&p))?;
+        for (p, pose) in self.shapes.iter().zip(s.poses) {
+            rec.log(p.as_str(), &transform(pose)).map_err(log_err(p))?;
         }
         rec.log(
             paths::ACTION,

@@ -13,8 +13,9 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d.join("out.rrd")
 }
 
-fn cube() -> MeshData {
+fn cube(name: &str) -> MeshData {
     MeshData {
+        name: name.to_owned(),
         vertices: vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
         triangles: vec![[0, 1, 2]],
         color: [1.0, 0.0, 0.0],
@@ -37,7 +38,7 @@ fn record(path: &std::path::Path, direction: DirectionInfo) -> (usize, usize) {
         &Sink::File(path.to_owned()),
     )
     .unwrap();
-    r.log_scene(&[cube(), cube()]).unwrap();
+    r.log_scene(&[cube("table/0"), cube("objects/cube/0")]).unwrap();
     let image = vec![7u8; 4 * 3 * 3];
     let (mut steps, mut queries) = (0, 0);
     for ep in 0..2u32 {
@@ -99,8 +100,10 @@ fn phaselora_recording_reads_back() {
     assert_eq!(queries, 6);
     assert_eq!(s.rows(paths::ACTION, paths::STEP), steps);
     assert_eq!(s.rows(&paths::camera("agentview"), paths::STEP), steps);
-    assert_eq!(s.rows(&paths::shape(1), paths::STEP), steps);
-    assert_eq!(s.entity(&paths::shape(1)).unwrap().static_rows, 1);
+    let cube_path = paths::shape("objects/cube/0");
+    assert_eq!(cube_path, "world/objects/cube/0");
+    assert_eq!(s.rows(&cube_path, paths::STEP), steps);
+    assert_eq!(s.entity(&cube_path).unwrap().static_rows, 1);
     assert_eq!(s.rows(paths::EE, paths::STEP), steps);
     // Policy rows carry both timelines; step rows only `step`.
     assert_eq!(s.rows(paths::P_HAT, paths::QUERY), queries);
@@ -175,6 +178,10 @@ fn dropping_without_finish_still_writes_the_footer_and_bad_data_is_an_error() {
             &Sink::File(path.clone()),
         )
         .unwrap();
+        let dup = r
+            .log_scene(&[cube("table/0"), cube("table/0")])
+            .unwrap_err();
+        assert!(dup.to_string().contains("world/table/0"), "{dup}");
         r.begin_episode(0, 0).unwrap();
         let err = r
             .log_step(&StepData {

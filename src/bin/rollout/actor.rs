@@ -77,6 +77,9 @@ impl Actor {
                         );
                     }
                     env.inner_mut().set_renderer(renderer()?.boxed());
+                } else {
+                    // A state-only policy: the cameras are rendered for the recording only.
+                    wants_images(env);
                 }
                 Actor::Learned {
                     tracker: DirectionTracker::new(&policy),
