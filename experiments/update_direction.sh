@@ -19,7 +19,7 @@ BASE=${BASE:-runs/learned/ft_lora_spatial/checkpoint}
 TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0}
 mkdir -p "$OUT"
 bin=target/release
-cargo build --release --bin rollout --bin analyze --bin collect --bin train --bin rrd_info
+cargo build --release --workspace --bins
 
 # The fine-tuning set of issue 11 (re-created deterministically; 1 GB of images, not committed).
 d=runs/demos/spatial

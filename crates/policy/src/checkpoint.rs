@@ -260,7 +260,16 @@ pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
     }
     meta.policy.check()?;
     let tok_path = dir.join("tokenizer.json");
-    let tokenizer: Tokenizer = crate::util::fsutil::read_json(&tok_path)?;
+    let mut raw_tok: serde_json::Value = crate::util::fsutil::read_json(&tok_path)?;
+    // Tokenizers written before `truncate` existed cut long texts to `max_len` (the committed
+    // checkpoints of runs/ were trained that way); they keep that behaviour.
+    if let Some(t) = raw_tok.as_object_mut() {
+        t.entry("truncate").or_insert(serde_json::Value::Bool(true));
+    }
+    let tokenizer: Tokenizer = serde_json::from_value(raw_tok).map_err(|e| PolicyError::Json {
+        path: tok_path.clone(),
+        message: e.to_string(),
+    })?;
     if tokenizer.max_len != meta.policy.max_text_len
         || tokenizer.vocab_size() > meta.policy.vocab_size
     {

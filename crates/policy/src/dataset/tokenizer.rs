@@ -25,6 +25,11 @@ pub struct Tokenizer {
     pub oov_buckets: usize,
     /// Sequence length (BOS included).
     pub max_len: usize,
+    /// Legacy checkpoints only: cut texts longer than `max_len` instead of refusing them, the
+    /// behaviour their model was trained with (tokenizers written before this field existed;
+    /// [`crate::checkpoint::load_meta`] sets it for them). Never set for new tokenizers.
+    #[serde(default)]
+    pub truncate: bool,
 }
 
 fn words(text: &str) -> impl Iterator<Item = String> + '_ {
@@ -70,7 +75,7 @@ impl Tokenizer {
     /// Checks that `text` fits `max_len`; the error names the text and both lengths.
     pub fn check_fits(&self, text: &str) -> Result<()> {
         let n = Self::token_count(text);
-        if n > self.max_len {
+        if n > self.max_len && !self.truncate {
             return Err(PolicyError::config(
                 "max_text_len",
                 format!(
@@ -98,6 +103,7 @@ impl Tokenizer {
             vocab: set.into_iter().take(vocab_limit).collect(),
             oov_buckets,
             max_len,
+            truncate: false,
         }
     }
 
@@ -126,6 +132,7 @@ impl Tokenizer {
         self.check_fits(text)?;
         let mut ids = vec![BOS];
         ids.extend(words(text).map(|w| self.word_id(&w)));
+        ids.truncate(self.max_len);
         let mut mask = vec![true; ids.len()];
         ids.resize(self.max_len, PAD);
         mask.resize(self.max_len, false);
@@ -136,6 +143,18 @@ impl Tokenizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn legacy_tokenizers_truncate_new_ones_refuse() {
+        let mut t = Tokenizer::build(["a b c d e"].into_iter(), 100, 8, 4);
+        assert!(t.encode("a b c d e").is_err());
+        t.truncate = true;
+        let (ids, mask) = t.encode("a b c d e").unwrap();
+        assert_eq!(ids, t.encode("a b c").unwrap().0);
+        assert_eq!(mask, vec![true; 4]);
+        let json = serde_json::to_value(Tokenizer::build(["a"].into_iter(), 1, 1, 2)).unwrap();
+        assert_eq!(json["truncate"], serde_json::Value::Bool(false), "written explicitly");
+    }
 
     #[test]
     fn deterministic_and_order_independent() {
