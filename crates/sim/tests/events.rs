@@ -30,8 +30,9 @@ fn scripted(scene: &str, seed: u64, extra: usize) -> Vec<Rec> {
     let mut out = Vec::new();
     let mut after = 0;
     while out.len() < 400 && after < extra {
-        let phase = expert.phase();
+        // `phase()` reports the phase of the last action, so it is read after `act`.
         let a = expert.act(&obs);
+        let phase = expert.phase();
         let s = env.step(&a).unwrap();
         obs = s.obs;
         let text = |k: &str| match s.info.get(k) {
@@ -111,8 +112,17 @@ fn scripted_pick_place_gives_one_grasp_release_place_in_the_right_phases() {
                 "{scene} seed {seed}: grasp in {:?}",
                 recs[g].phase
             );
-            // Release after the open command, while the fingers open (8 steps full swing).
-            assert!(r >= open_cmd[0] && r <= open_cmd[0] + 10, "release {r}");
+            // Release after the open command, while the fingers open (8 steps full swing) or
+            // as the arm retreats: an opening finger can rest on a bowl's wall until the arm
+            // lifts it off (about 11 steps on libero_spatial_0).
+            assert!(
+                r >= open_cmd[0]
+                    && r <= open_cmd[0] + 16
+                    && matches!(recs[r].phase, Phase::Release | Phase::Retreat),
+                "{scene} seed {seed}: release {r} in {:?}, open command at {}",
+                recs[r].phase,
+                open_cmd[0]
+            );
             assert!(p >= r, "place {p} before release {r}");
             // Held in between, not outside.
             assert!(recs[g..r].iter().all(|x| !x.held.is_empty()));
