@@ -35,6 +35,10 @@ finetune() { # label, adapter
       --steps "$FT_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 100 --seed 0 $TRAIN_FLAGS --out "$dir" $resume
   read -r u s e < "$OUT/.time_ft_$1"
   printf 'ft_%s\t%s\t%s\n' "$1" "$(echo "$u + $s" | bc)" "$e" >> "$OUT/cpu.tsv"
+  # The frozen base is bit-identical to the one it came from: commit a link, not a 4.5 MB copy.
+  if cmp -s "$dir/checkpoint/base.safetensors" "$BASE/base.safetensors"; then
+    ln -sfr "$BASE/base.safetensors" "$dir/checkpoint/base.safetensors"
+  fi
   touch "$dir/DONE"
 }
 finetune PhaseLoRA phaselora
@@ -47,6 +51,10 @@ for label in PhaseLoRA ScalarGate; do
 done
 $bin/analyze "$OUT/PhaseLoRA.jsonl" "$OUT/ScalarGate.jsonl" --out "$OUT"
 $bin/analyze "$OUT/PhaseLoRA.jsonl" "$OUT/ScalarGate.jsonl" --axis steps --out "$OUT/steps_axis"
+# Sensitivity to the neighbourhood on the query axis (±1 query = ±5 control steps).
+for w in 1 2; do
+  $bin/analyze "$OUT/PhaseLoRA.jsonl" "$OUT/ScalarGate.jsonl" --window $w --out "$OUT/window_$w"
+done
 
 # One PhaseLoRA episode for the viewer (first held-out seed), read back.
 rrd=${RRD:-/tmp/phaselora_spatial_seed$SEED.rrd}

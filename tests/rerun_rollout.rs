@@ -136,3 +136,66 @@ fn an_error_after_the_recording_opened_still_finalises_it() {
     assert!(s.complete && s.has_blueprint, "no footer after an error");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// A PhaseLoRA policy (the committed fine-tune of runs/update_direction): every policy part is
+/// in the recording and equals the records: P̂ per query, d_t per adapted layer and its median
+/// from the second query on, the heatmap, camera images at every step.
+#[test]
+fn phaselora_rollout_recording_matches_its_records() {
+    let d = out_dir("phaselora");
+    let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
+    let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .args([
+            "--scene",
+            "scenes/libero_spatial_0.toml",
+            "--episodes",
+            "1",
+            "--seed",
+            "100",
+            "--policy",
+            "runs/update_direction/ft_PhaseLoRA/checkpoint",
+        ])
+        .arg("--rerun")
+        .arg(&rrd)
+        .arg("--records")
+        .arg(&jsonl)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (meta, steps) = records::read(&jsonl).unwrap();
+    assert_eq!(meta.adapter, "phaselora");
+    assert_eq!(meta.layers.len(), 28, "4 expert layers x 7 projections");
+    let s = read_rrd(&rrd).unwrap();
+    assert!(s.complete && s.has_blueprint);
+    let n = steps.len();
+    let queries: Vec<(usize, &records::StepRecord)> =
+        steps.iter().enumerate().filter(|(_, r)| r.query_step).collect();
+    assert!(queries.len() >= 5, "{} queries", queries.len());
+    assert_eq!(s.rows(&paths::camera("agentview"), paths::STEP), n);
+    assert_eq!(s.rows(paths::P_HAT, paths::QUERY), queries.len());
+    assert_eq!(s.rows(paths::DT_MEDIAN, paths::QUERY), queries.len() - 1);
+    assert_eq!(s.rows(paths::DT_HEATMAP, paths::QUERY), queries.len() - 1);
+    for l in &meta.layers {
+        assert_eq!(s.rows(&paths::dt_layer(l), paths::QUERY), queries.len() - 1, "{l}");
+    }
+    let p_hat = &s.entity(paths::P_HAT).unwrap().scalars;
+    let last_layer = &s.entity(&paths::dt_layer(&meta.layers[27])).unwrap().scalars;
+    let median = &s.entity(paths::DT_MEDIAN).unwrap().scalars;
+    let mut moved = false;
+    for (i, r) in &queries {
+        let t = *i as i64;
+        assert_eq!(p_hat[&t], vec![r.p_hat.unwrap() as f64], "step {i}");
+        if let Some(dt) = &r.d_t {
+            assert_eq!(last_layer[&t], vec![dt[27] as f64], "step {i}");
+            let want = phaselora::analysis::median(dt).unwrap();
+            assert!((median[&t][0] - want).abs() < 1e-6, "step {i}");
+            moved |= want > 1e-6;
+        } else {
+            assert!(!median.contains_key(&t));
+        }
+    }
+    assert!(moved, "PhaseLoRA's update direction moves between queries");
+    std::fs::remove_dir_all(&d).ok();
+}
