@@ -3,8 +3,10 @@
 //! distances d_t of a policy.
 
 use phaselora_policy::adapters::AdapterKind;
+use phaselora_policy::analysis::update_direction::{
+    LayerUpdate, direction_distance, expert_updates,
+};
 use phaselora_policy::inference::policy::Policy;
-use phaselora_policy::analysis::update_direction::{LayerUpdate, direction_distance, expert_updates};
 use phaselora_sim::World;
 use phaselora_sim::rapier3d::parry::shape::{Shape, TypedShape};
 use phaselora_sim::rapier3d::prelude::{ColliderHandle, Pose as RPose};
@@ -69,7 +71,10 @@ fn leaves(world: &World) -> Vec<Leaf<'_>> {
     let owner = owners(world);
     let mut count: HashMap<String, usize> = HashMap::new();
     let mut name = |id: u32| {
-        let o = owner.get(&id).cloned().unwrap_or_else(|| "other".to_owned());
+        let o = owner
+            .get(&id)
+            .cloned()
+            .unwrap_or_else(|| "other".to_owned());
         let k = count.entry(o.clone()).or_default();
         *k += 1;
         format!("{o}/{}", *k - 1)

@@ -170,18 +170,28 @@ fn phaselora_rollout_recording_matches_its_records() {
     let s = read_rrd(&rrd).unwrap();
     assert!(s.complete && s.has_blueprint);
     let n = steps.len();
-    let queries: Vec<(usize, &records::StepRecord)> =
-        steps.iter().enumerate().filter(|(_, r)| r.query_step).collect();
+    let queries: Vec<(usize, &records::StepRecord)> = steps
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.query_step)
+        .collect();
     assert!(queries.len() >= 5, "{} queries", queries.len());
     assert_eq!(s.rows(&paths::camera("agentview"), paths::STEP), n);
     assert_eq!(s.rows(paths::P_HAT, paths::QUERY), queries.len());
     assert_eq!(s.rows(paths::DT_MEDIAN, paths::QUERY), queries.len() - 1);
     assert_eq!(s.rows(paths::DT_HEATMAP, paths::QUERY), queries.len() - 1);
     for l in &meta.layers {
-        assert_eq!(s.rows(&paths::dt_layer(l), paths::QUERY), queries.len() - 1, "{l}");
+        assert_eq!(
+            s.rows(&paths::dt_layer(l), paths::QUERY),
+            queries.len() - 1,
+            "{l}"
+        );
     }
     let p_hat = &s.entity(paths::P_HAT).unwrap().scalars;
-    let last_layer = &s.entity(&paths::dt_layer(&meta.layers[27])).unwrap().scalars;
+    let last_layer = &s
+        .entity(&paths::dt_layer(&meta.layers[27]))
+        .unwrap()
+        .scalars;
     let median = &s.entity(paths::DT_MEDIAN).unwrap().scalars;
     let mut moved = false;
     for (i, r) in &queries {

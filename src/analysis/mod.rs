@@ -291,17 +291,25 @@ pub fn markdown(a: &Analysis) -> String {
         row(&mut out, "", "High-d_t outside transitions", &|g| {
             fmt_pct(g.high_outside)
         });
-        row(&mut out, "", "Enrichment", &|g| match (g.high_near, g.high_outside) {
-            // Every high-d_t timestep is near a transition: the ratio is unbounded.
-            (Some(n), Some(o)) if n > 0.0 && o == 0.0 => "∞ (none outside)".into(),
-            _ => fmt_ratio(g.enrichment),
-        });
-        row(&mut out, "Scale", "median / max timestep score", &|g| {
-            match (g.score_median, g.score_max) {
+        row(
+            &mut out,
+            "",
+            "Enrichment",
+            &|g| match (g.high_near, g.high_outside) {
+                // Every high-d_t timestep is near a transition: the ratio is unbounded.
+                (Some(n), Some(o)) if n > 0.0 && o == 0.0 => "∞ (none outside)".into(),
+                _ => fmt_ratio(g.enrichment),
+            },
+        );
+        row(
+            &mut out,
+            "Scale",
+            "median / max timestep score",
+            &|g| match (g.score_median, g.score_max) {
                 (Some(a), Some(b)) => format!("{a:.2e} / {b:.2e}"),
                 _ => "n/a".into(),
-            }
-        });
+            },
+        );
         row(&mut out, "Counts", "episodes / valid timesteps", &|g| {
             format!("{} / {}", g.episodes, g.valid_steps)
         });

@@ -26,7 +26,11 @@ fn main() -> Result<()> {
         args.rrd.display(),
         bytes as f64 / 1e6,
         if s.complete { "present" } else { "MISSING" },
-        if s.has_blueprint { "present" } else { "missing" },
+        if s.has_blueprint {
+            "present"
+        } else {
+            "missing"
+        },
         s.stores,
         s.entities.len()
     );

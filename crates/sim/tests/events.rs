@@ -2,11 +2,13 @@
 //! whose gripper closes in its `Close` phase and opens in its `Release` phase.
 
 use phaselora_gym::{Env, Info};
-use phaselora_sim::{Observation, TabletopEnv};
 use phaselora_sim::scripted::{Phase, PickPlace};
+use phaselora_sim::{Observation, TabletopEnv};
 
 fn env(scene: &str, seed: u64) -> (TabletopEnv, Observation) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(scene);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(scene);
     let mut env = TabletopEnv::from_file(path).expect("scene loads");
     let (obs, _) = env.reset(Some(seed), None).expect("reset");
     (env, obs)

@@ -17,9 +17,9 @@ mod readback;
 mod recorder;
 
 pub use blueprint::fig3_blueprint;
+pub use data::{DirectionInfo, MeshData, Pose, QueryData, RecordingOptions, Sink, StepData};
 pub use error::VizError;
 pub use readback::{EntityRows, RrdSummary, read_rrd};
-pub use data::{DirectionInfo, MeshData, Pose, QueryData, RecordingOptions, Sink, StepData};
 pub use recorder::Recorder;
 /// Re-export of the SDK, for tools that log extra entities.
 pub use rerun;

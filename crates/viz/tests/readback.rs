@@ -38,7 +38,8 @@ fn record(path: &std::path::Path, direction: DirectionInfo) -> (usize, usize) {
         &Sink::File(path.to_owned()),
     )
     .unwrap();
-    r.log_scene(&[cube("table/0"), cube("objects/cube/0")]).unwrap();
+    r.log_scene(&[cube("table/0"), cube("objects/cube/0")])
+        .unwrap();
     let image = vec![7u8; 4 * 3 * 3];
     let (mut steps, mut queries) = (0, 0);
     for ep in 0..2u32 {

@@ -153,7 +153,11 @@ mod tests {
         assert_eq!(ids, t.encode("a b c").unwrap().0);
         assert_eq!(mask, vec![true; 4]);
         let json = serde_json::to_value(Tokenizer::build(["a"].into_iter(), 1, 1, 2)).unwrap();
-        assert_eq!(json["truncate"], serde_json::Value::Bool(false), "written explicitly");
+        assert_eq!(
+            json["truncate"],
+            serde_json::Value::Bool(false),
+            "written explicitly"
+        );
     }
 
     #[test]
