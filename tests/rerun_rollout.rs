@@ -209,3 +209,74 @@ fn phaselora_rollout_recording_matches_its_records() {
     assert!(moved, "PhaseLoRA's update direction moves between queries");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// A static adapter (issue 11's LoRA fine-tune): d_t is logged as 0 from the second query on,
+/// the note says why, no per-layer series exist, and the records hold an empty d_t.
+#[test]
+fn static_lora_policy_logs_zero_d_t_and_says_so() {
+    let d = out_dir("lora");
+    let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
+    let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .args([
+            "--scene",
+            "scenes/libero_spatial_0.toml",
+            "--episodes",
+            "1",
+            "--seed",
+            "100",
+            "--policy",
+            "runs/learned/ft_lora_spatial/checkpoint",
+        ])
+        .arg("--rerun")
+        .arg(&rrd)
+        .arg("--records")
+        .arg(&jsonl)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (meta, steps) = records::read(&jsonl).unwrap();
+    assert_eq!(meta.adapter, "lora");
+    assert!(meta.layers.is_empty());
+    let queries = steps.iter().filter(|r| r.query_step).count();
+    assert!(
+        steps
+            .iter()
+            .filter(|r| r.query_step)
+            .skip(1)
+            .all(|r| r.d_t == Some(vec![]))
+    );
+    let s = read_rrd(&rrd).unwrap();
+    assert!(s.complete);
+    // LoRA has no router: no descriptors, only the zero d_t on both timelines.
+    assert!(s.entity(paths::P_HAT).is_none());
+    assert_eq!(s.rows(paths::DT_MEDIAN, paths::QUERY), queries - 1);
+    let median = &s.entity(paths::DT_MEDIAN).unwrap().scalars;
+    assert_eq!(median.len(), queries - 1);
+    assert!(median.values().all(|v| v == &vec![0.0]));
+    assert!(!s.entities.keys().any(|k| k.starts_with("/dt/layers/")));
+    assert_eq!(s.entity(paths::NOTE).unwrap().static_rows, 1);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// `--rerun-spawn` without a `rerun` binary on PATH is a clear error, not a panic.
+#[test]
+fn spawning_without_a_viewer_binary_is_a_clear_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rollout"))
+        .current_dir(repo(""))
+        .env("PATH", "/nonexistent")
+        .args([
+            "--scene",
+            "scenes/piper_red_cube.toml",
+            "--episodes",
+            "1",
+            "--rerun-spawn",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("rerun"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
