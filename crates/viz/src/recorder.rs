@@ -205,7 +205,10 @@ const ACTION_NAMES: [&str; 7] = ["dx", "dy", "dz", "drx", "dry", "drz", "gripper
 impl Recorder {
     /// Opens the sink, sends the Fig. 3 blueprint and the static styling.
     pub fn new(opts: &RecordingOptions, sink: &Sink) -> Result<Self, VizError> {
-        let builder = RecordingStreamBuilder::new(opts.application_id.as_str())
+        let app = rerun::ApplicationId::try_new(opts.application_id.clone()).map_err(|_| {
+            VizError::Data(format!("invalid application id {:?}", opts.application_id))
+        })?;
+        let builder = RecordingStreamBuilder::new(app)
             .recording_name(opts.recording_name.clone())
             .send_properties(false)
             .with_blueprint(crate::blueprint::fig3_blueprint(opts));

@@ -9,7 +9,6 @@
 
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
-use crate::util::device::is_flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;

@@ -10,7 +10,6 @@
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::gru_kernel::input::{self, InputDims, InputParams, InputTape};
 use crate::kernels::gru_kernel::{self, GruDims, GruTape};
-use crate::util::device::is_flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
