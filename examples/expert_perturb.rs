@@ -7,7 +7,10 @@ use phaselora_sim::scripted::PickPlace;
 
 fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
-    let scene = a.get(1).map(String::as_str).unwrap_or("scenes/libero_spatial_0.toml");
+    let scene = a
+        .get(1)
+        .map(String::as_str)
+        .unwrap_or("scenes/libero_spatial_0.toml");
     let n: u64 = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
     let mut env = phaselora_sim::make(scene)?;
     let spec = env.inner().scene().spec.clone();

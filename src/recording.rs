@@ -3,8 +3,10 @@
 //! distances d_t of a policy.
 
 use phaselora_policy::adapters::AdapterKind;
+use phaselora_policy::analysis::update_direction::{
+    LayerUpdate, direction_distance, expert_updates,
+};
 use phaselora_policy::inference::policy::Policy;
-use phaselora_policy::analysis::update_direction::{LayerUpdate, direction_distance, expert_updates};
 use phaselora_sim::World;
 use phaselora_sim::rapier3d::parry::shape::{Shape, TypedShape};
 use phaselora_sim::rapier3d::prelude::Pose as RPose;

@@ -4,9 +4,9 @@
 mod common;
 use burn::tensor::Tensor;
 use phaselora::recording::DirectionTracker;
-use phaselora_policy::util::model_io::host_vec;
-use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::analysis::update_direction::expert_updates;
+use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::util::model_io::host_vec;
 
 fn dense_distance(a: &Tensor<2>, bt: &Tensor<2>, bs: &Tensor<2>) -> f64 {
     let wt = host_vec(a.clone().matmul(bt.clone()));

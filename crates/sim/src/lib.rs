@@ -15,8 +15,8 @@
 pub mod controller;
 mod env;
 pub mod error;
-pub mod expert;
 pub mod events;
+pub mod expert;
 pub mod obs;
 mod predicates;
 pub mod robot;

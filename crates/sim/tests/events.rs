@@ -2,11 +2,13 @@
 //! whose gripper closes in its `Close` phase and opens in its `Release` phase.
 
 use phaselora_gym::{Env, Info};
-use phaselora_sim::{Observation, TabletopEnv};
 use phaselora_sim::scripted::{Phase, PickPlace};
+use phaselora_sim::{Observation, TabletopEnv};
 
 fn env(scene: &str, seed: u64) -> (TabletopEnv, Observation) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(scene);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(scene);
     let mut env = TabletopEnv::from_file(path).expect("scene loads");
     let (obs, _) = env.reset(Some(seed), None).expect("reset");
     (env, obs)
@@ -30,8 +32,9 @@ fn scripted(scene: &str, seed: u64, extra: usize) -> Vec<Rec> {
     let mut out = Vec::new();
     let mut after = 0;
     while out.len() < 400 && after < extra {
-        let phase = expert.phase();
         let a = expert.act(&obs);
+        // The phase of this action (`phase()` reports the last action's).
+        let phase = expert.phase();
         let s = env.step(&a).unwrap();
         obs = s.obs;
         let text = |k: &str| match s.info.get(k) {
@@ -111,8 +114,18 @@ fn scripted_pick_place_gives_one_grasp_release_place_in_the_right_phases() {
                 "{scene} seed {seed}: grasp in {:?}",
                 recs[g].phase
             );
-            // Release after the open command, while the fingers open (8 steps full swing).
-            assert!(r >= open_cmd[0] && r <= open_cmd[0] + 10, "release {r}");
+            // Release after the open command, while the fingers open: the command needs 8 steps
+            // for its full swing, and the squeezed fingers keep contact until the commanded
+            // opening passes the object's width (13 steps measured on libero_spatial_0).
+            assert!(
+                r >= open_cmd[0] && r <= open_cmd[0] + 16,
+                "{scene} seed {seed}: release {r}, open command {}, place {p}, grasp {g}, phases around: {:?}",
+                open_cmd[0],
+                recs[r.saturating_sub(3)..(r + 3).min(recs.len())]
+                    .iter()
+                    .map(|x| (x.phase, x.gripper, x.events.clone()))
+                    .collect::<Vec<_>>()
+            );
             assert!(p >= r, "place {p} before release {r}");
             // Held in between, not outside.
             assert!(recs[g..r].iter().all(|x| !x.held.is_empty()));

@@ -13,7 +13,8 @@ pub const LIBERO_SCENES: &str = "scenes/libero";
 pub fn list_tasks() -> Result<()> {
     for suite in phaselora_libero::SUITES {
         for id in 0.. {
-            let Ok(path) = phaselora::libero_scenes::scene_path(Path::new(LIBERO_SCENES), suite, id)
+            let Ok(path) =
+                phaselora::libero_scenes::scene_path(Path::new(LIBERO_SCENES), suite, id)
             else {
                 break;
             };

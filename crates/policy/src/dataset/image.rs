@@ -203,6 +203,21 @@ pub fn patchify_with(
 mod tests {
     use super::*;
 
+    fn stripes(w: u32, h: u32) -> RgbImage {
+        let mut data = Vec::new();
+        for _ in 0..h {
+            for x in 0..w {
+                let v = if x % 4 == 1 || x % 4 == 2 { 255 } else { 0 };
+                data.extend([v, v, v]);
+            }
+        }
+        RgbImage {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
     fn checker(w: u32, h: u32) -> RgbImage {
         let mut data = Vec::new();
         for y in 0..h {
@@ -220,9 +235,10 @@ mod tests {
 
     #[test]
     fn antialiased_resize_averages_what_point_sampling_aliases() {
-        // A 1-pixel checkerboard is 50 % grey at any downscale; point-sampled bilinear at an
-        // exact 4x step reads single pixels and sees pure black or white.
-        let img = checker(128, 128);
+        // Vertical stripes, on at x % 4 in {1, 2}: 50 % grey over every 4 x 4 block. Bilinear
+        // point sampling at an exact 4x step reads only the block's central 2 x 2 pixels (4 of
+        // 16), which are all on: it sees pure white.
+        let img = stripes(128, 128);
         let pad = patchify_with(&img, 32, 8, None, true);
         let mean = pad.iter().map(|v| (v + 1.0) / 2.0).sum::<f32>() / pad.len() as f32;
         let spread = pad

@@ -6,8 +6,8 @@
 use super::config::PolicyConfig;
 use super::layers::{AdaRms, Projections, RmsNorm, attention, dense, posemb_sincos, split_heads};
 use crate::adapters::{Adapter, AdapterCtx, ResolvedRanks, Side, param_match};
-use crate::util::rng::SeededRng;
 use crate::router::{HISTORY_FEATURES, Router};
+use crate::util::rng::SeededRng;
 use burn::module::{Module, Param};
 use burn::nn::Linear;
 use burn::tensor::activation::silu;

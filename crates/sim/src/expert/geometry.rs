@@ -220,7 +220,7 @@ mod tests {
     #[test]
     fn boxes_have_a_narrow_side_and_are_solid() {
         let o: ObjectSpec = toml::from_str(
-            "name = \"b\"\nshape = { type = \"box\", size = [0.04, 0.10, 0.05] }\nmass = 0.1",
+            "name = \"b\"\nshape = { type = \"box\", size = [0.04, 0.10, 0.05] }\nmass = 0.1\ncolor = [0.5, 0.5, 0.5]",
         )
         .expect("object");
         let g = ObjectGeometry::of(&o);
