@@ -117,12 +117,15 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// Per seed: successes, episodes, steps.
+type SeedTally = BTreeMap<u64, (u32, u32, u64)>;
+
 /// Summary of records: per task, the success rate per seed, its mean and (population) std
 /// over seeds, episodes and mean steps; per suite the mean over tasks of each seed's rate.
 /// `missing` lists tasks that were not run and why.
 pub fn summarize(records: &[Value], missing: &BTreeMap<usize, (String, String)>) -> Value {
     // task -> seed -> (successes, episodes, steps)
-    let mut by: BTreeMap<usize, (String, BTreeMap<u64, (u32, u32, u64)>)> = BTreeMap::new();
+    let mut by: BTreeMap<usize, (String, SeedTally)> = BTreeMap::new();
     for r in records {
         let Some((task, _, seed)) = key_of(r) else {
             continue;

@@ -8,6 +8,9 @@ use phaselora::analysis::{Axis, analyse, episodes, markdown};
 use phaselora::records::{self, RunMeta, StepRecord};
 use std::path::PathBuf;
 
+/// The time coordinate of a record on the chosen axis.
+type Column = Box<dyn Fn(&StepRecord) -> f64>;
+
 /// Compute Table 4 statistics and Fig. 3 plots from `rollout --records` files.
 ///
 /// Per policy label (from each file's meta line, or `--label`) and per suite: the timestep
@@ -73,7 +76,7 @@ fn plot(meta: &RunMeta, steps: &[StepRecord], args: &Args) -> Result<Option<Path
     };
     let queries: Vec<&&StepRecord> = ep.iter().filter(|r| r.query_step).collect();
     let nl = meta.layers.len();
-    let (nt, col_of): (usize, Box<dyn Fn(&StepRecord) -> f64>) = match args.axis {
+    let (nt, col_of): (usize, Column) = match args.axis {
         Axis::Queries => (
             queries.len(),
             Box::new(|r: &StepRecord| r.query.unwrap_or(0) as f64),

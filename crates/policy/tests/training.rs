@@ -410,5 +410,5 @@ fn auxiliary_losses_are_averaged_over_layers_and_moe_balance_is_a_switch() {
     moe.adapter.as_mut().unwrap().moe_balance_weight = 0.01;
     let b = aux(&moe, AuxReduction::MeanOverLayers);
     // N Σ f_i P_i ≥ 1 per layer, so the weighted mean is at least 0.01.
-    assert!(b >= 0.01 - 1e-6 && b < 0.04, "{b}");
+    assert!((0.01 - 1e-6..0.04).contains(&b), "{b}");
 }

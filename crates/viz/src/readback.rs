@@ -82,7 +82,7 @@ pub fn read_rrd(path: &Path) -> Result<RrdSummary, VizError> {
                 e.static_rows += chunk.num_rows();
                 continue;
             }
-            for (name, _) in chunk.timelines() {
+            for name in chunk.timelines().keys() {
                 *e.rows.entry(name.to_string()).or_default() += chunk.num_rows();
             }
             if let Some(steps) = chunk

@@ -19,7 +19,7 @@ pub enum Actor {
     /// The observation-driven expert (hand-written scenes with one primitive `on` goal).
     Scripted(Option<PickPlace>),
     /// The goal-driven expert (any task whose goals it has skills for).
-    Goal(Option<GoalExpert>),
+    Goal(Option<Box<GoalExpert>>),
     Replay(Replay),
     Learned {
         policy: Box<Policy>,
@@ -147,7 +147,7 @@ impl Actor {
             Actor::Scripted(expert) => {
                 *expert = Some(PickPlace::for_scene(&scene.spec).context("checked at start")?);
             }
-            Actor::Goal(expert) => *expert = Some(GoalExpert::for_scene(&scene.spec)?),
+            Actor::Goal(expert) => *expert = Some(Box::new(GoalExpert::for_scene(&scene.spec)?)),
             Actor::Learned {
                 policy,
                 tracker,
