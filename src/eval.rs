@@ -51,6 +51,9 @@ impl EpisodeLog {
         let path = dir.join("episodes.jsonl");
         let mut records = Vec::new();
         let mut torn = false;
+        // The good lines' text, kept verbatim when the file is repaired (a parse and
+        // re-serialisation would not round-trip every float digit).
+        let mut kept = String::new();
         if path.exists() {
             let text = std::fs::read_to_string(&path)
                 .with_context(|| format!("reading {}", path.display()))?;
@@ -59,7 +62,11 @@ impl EpisodeLog {
                     continue;
                 }
                 match serde_json::from_str::<Value>(line) {
-                    Ok(v) if key_of(&v).is_some() => records.push(v),
+                    Ok(v) if key_of(&v).is_some() => {
+                        records.push(v);
+                        kept.push_str(line);
+                        kept.push('\n');
+                    }
                     _ => {
                         eprintln!(
                             "{}:{}: dropping an unreadable (torn) record",
@@ -72,12 +79,7 @@ impl EpisodeLog {
             }
             if torn || !text.is_empty() && !text.ends_with('\n') {
                 let tmp = path.with_extension("jsonl.tmp");
-                let mut body = String::new();
-                for r in &records {
-                    body.push_str(&r.to_string());
-                    body.push('\n');
-                }
-                std::fs::write(&tmp, body)?;
+                std::fs::write(&tmp, &kept)?;
                 std::fs::rename(&tmp, &path)?;
             }
         }
