@@ -51,6 +51,9 @@ impl EpisodeLog {
         let path = dir.join("episodes.jsonl");
         let mut records = Vec::new();
         let mut torn = false;
+        // The good lines' text, kept verbatim when the file is repaired (a parse and
+        // re-serialisation would not round-trip every float digit).
+        let mut kept = String::new();
         if path.exists() {
             let text = std::fs::read_to_string(&path)
                 .with_context(|| format!("reading {}", path.display()))?;
@@ -59,7 +62,11 @@ impl EpisodeLog {
                     continue;
                 }
                 match serde_json::from_str::<Value>(line) {
-                    Ok(v) if key_of(&v).is_some() => records.push(v),
+                    Ok(v) if key_of(&v).is_some() => {
+                        records.push(v);
+                        kept.push_str(line);
+                        kept.push('\n');
+                    }
                     _ => {
                         eprintln!(
                             "{}:{}: dropping an unreadable (torn) record",
@@ -72,12 +79,7 @@ impl EpisodeLog {
             }
             if torn || !text.is_empty() && !text.ends_with('\n') {
                 let tmp = path.with_extension("jsonl.tmp");
-                let mut body = String::new();
-                for r in &records {
-                    body.push_str(&r.to_string());
-                    body.push('\n');
-                }
-                std::fs::write(&tmp, body)?;
+                std::fs::write(&tmp, &kept)?;
                 std::fs::rename(&tmp, &path)?;
             }
         }
@@ -117,12 +119,15 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// Per seed: successes, episodes, steps.
+type SeedTally = BTreeMap<u64, (u32, u32, u64)>;
+
 /// Summary of records: per task, the success rate per seed, its mean and (population) std
 /// over seeds, episodes and mean steps; per suite the mean over tasks of each seed's rate.
 /// `missing` lists tasks that were not run and why.
 pub fn summarize(records: &[Value], missing: &BTreeMap<usize, (String, String)>) -> Value {
     // task -> seed -> (successes, episodes, steps)
-    let mut by: BTreeMap<usize, (String, BTreeMap<u64, (u32, u32, u64)>)> = BTreeMap::new();
+    let mut by: BTreeMap<usize, (String, SeedTally)> = BTreeMap::new();
     for r in records {
         let Some((task, _, seed)) = key_of(r) else {
             continue;

@@ -87,7 +87,7 @@ pub fn read_rrd(path: &Path) -> Result<RrdSummary, VizError> {
             }
             if let Some(steps) = chunk
                 .timelines()
-                .get(&rerun::TimelineName::from_static_str(crate::paths::STEP))
+                .get(&rerun::TimelineName::from_static_str("step"))
             {
                 let times = steps.times_raw().to_vec();
                 for (t, v) in times.iter().zip(chunk.iter_slices::<f64>(scalar_component)) {

@@ -53,8 +53,9 @@ const ACTION_NAMES: [&str; 7] = ["dx", "dy", "dz", "drx", "dry", "drz", "gripper
 impl Recorder {
     /// Opens the sink, sends the Fig. 3 blueprint and the static styling.
     pub fn new(opts: &RecordingOptions, sink: &Sink) -> Result<Self, VizError> {
-        let app = rerun::ApplicationId::try_new(opts.application_id.clone())
-            .map_err(|e| VizError::Data(format!("application id: {e}")))?;
+        let app = rerun::ApplicationId::try_new(opts.application_id.clone()).map_err(|_| {
+            VizError::Data(format!("invalid application id {:?}", opts.application_id))
+        })?;
         let builder = RecordingStreamBuilder::new(app)
             .recording_name(opts.recording_name.clone())
             .send_properties(false)
