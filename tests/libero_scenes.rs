@@ -57,6 +57,63 @@ fn all_130_tasks_reset_sampled_and_at_init_state_0() {
     assert_eq!(n, 130);
 }
 
+/// Imported articulated fixtures have collision groups of their own (crates/sim/src/world/build.rs,
+/// `fixture_groups`): no contact pair ever exists between a fixture's housing and its parts or
+/// between two of its parts (their contacts are disabled anyway), while the parts still collide
+/// with the table, the objects and the robot.
+#[test]
+fn articulated_fixture_self_pairs_never_enter_the_broad_phase() {
+    // libero_spatial[0]: a wooden cabinet with three drawers, a stove with its knob.
+    let mut env = env_for("libero_spatial", 0);
+    env.reset(Some(0), Some(&init_state(0))).unwrap();
+    env.step(&DUMMY_ACTION).unwrap();
+    let w = env.world().unwrap();
+    let parent =
+        |c: phaselora_sim::rapier3d::prelude::ColliderHandle| w.colliders()[c].parent().unwrap();
+    let robot: Vec<_> = w.robot().loaded.links.iter().map(|l| l.body).collect();
+    let (mut part_table, mut checked) = (0, 0);
+    for f in w.fixtures().iter().filter(|f| !f.parts.is_empty()) {
+        let own: Vec<_> = std::iter::once(f.housing)
+            .chain(f.parts.iter().map(|p| p.body))
+            .collect();
+        for p in w.narrow_phase().contact_pairs() {
+            let (a, b) = (parent(p.collider1), parent(p.collider2));
+            assert!(
+                !(own.contains(&a) && own.contains(&b)),
+                "{}: a pair inside the fixture",
+                f.name
+            );
+            let table = w.colliders()[w.table_collider()].parent();
+            part_table += usize::from(
+                (own[1..].contains(&a) && Some(b) == table)
+                    || (own[1..].contains(&b) && Some(a) == table),
+            );
+        }
+        // Groups: housing and parts do not collide with each other, but with the robot and
+        // the objects.
+        let groups = |body: phaselora_sim::rapier3d::prelude::RigidBodyHandle| {
+            w.colliders()[w.bodies()[body].colliders()[0]].collision_groups()
+        };
+        let (housing, part) = (groups(f.housing), groups(f.parts[0].body));
+        assert!(!housing.test(part) && !part.test(part));
+        let robot_body = robot
+            .iter()
+            .find(|b| !w.bodies()[**b].colliders().is_empty())
+            .unwrap();
+        let robot_groups = groups(*robot_body);
+        let object_groups = groups(w.objects()[0].body);
+        for g in [housing, part] {
+            assert!(robot_groups.test(g) && object_groups.test(g));
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 2);
+    assert!(
+        part_table > 0,
+        "the parts near the table are still paired with it"
+    );
+}
+
 #[test]
 fn init_state_option_is_checked() {
     let mut env = env_for("libero_spatial", 0);

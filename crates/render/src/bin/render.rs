@@ -2,13 +2,16 @@
 //! scripted pick-and-place expert (to show the wrist camera above the object).
 //!
 //! `cargo run --release -p phaselora-render --bin render -- --scene scenes/libero_spatial_0.toml --seed 0 --out docs/images`
+//!
+//! LIBERO tasks by suite and id, at one of their fixed initial states:
+//! `render --suite libero_goal --task 0 --init-state 0 --camera agentview --out docs/images`
 
 use clap::{Parser, ValueEnum};
-use phaselora_gym::Env;
+use phaselora_gym::{Env, Info, InfoValue};
 use phaselora_render::{GpuOptions, Renderer, write_png};
 use phaselora_sim::TabletopEnv;
 use phaselora_sim::scripted::{Phase, PickPlace};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Phases of the scripted expert that `--until` can stop at.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -41,8 +44,21 @@ impl UntilPhase {
 #[command(version, about)]
 struct Args {
     /// Scene file (TOML).
+    #[arg(long, required_unless_present = "suite", conflicts_with_all = ["suite", "task"])]
+    scene: Option<PathBuf>,
+    /// LIBERO suite (with `--task`): the scene `<scenes-root>/<suite>/<task:02>_*.toml`.
+    #[arg(long, requires = "task")]
+    suite: Option<String>,
+    /// Task id within `--suite`.
+    #[arg(long, requires = "suite")]
+    task: Option<usize>,
+    /// Folder of the imported LIBERO scenes.
+    #[arg(long, default_value = "scenes/libero")]
+    scenes_root: PathBuf,
+    /// Put the world into this fixed initial state of the scene (LIBERO's `set_init_state`)
+    /// instead of sampling the layout with `--seed`.
     #[arg(long)]
-    scene: PathBuf,
+    init_state: Option<i64>,
     /// Reset seed (object placement).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -58,6 +74,9 @@ struct Args {
     /// Keep stepping the expert until it enters this phase (at most 400 steps), then render.
     #[arg(long, value_enum)]
     until: Option<UntilPhase>,
+    /// Image width and height in pixels instead of the scene's (LIBERO's 128 x 128).
+    #[arg(long)]
+    size: Option<u32>,
     /// Render only these cameras (repeatable); all of the scene's cameras by default.
     #[arg(long = "camera")]
     cameras: Vec<String>,
@@ -70,9 +89,37 @@ fn main() {
     }
 }
 
+/// The scene file of LIBERO task `task` of `suite`: `<root>/<suite>/<task:02>_<name>.toml`.
+fn task_scene(root: &Path, suite: &str, task: usize) -> Result<PathBuf, String> {
+    let dir = root.join(suite);
+    let prefix = format!("{task:02}_");
+    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "toml")
+                && p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+        })
+        .collect();
+    found.sort();
+    found
+        .pop()
+        .ok_or_else(|| format!("{}: no task {task} ({prefix}*.toml)", dir.display()))
+}
+
 fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
-    let mut env = TabletopEnv::from_file(&args.scene)?;
-    let (mut obs, _) = env.reset(Some(args.seed), None)?;
+    let scene_path = match (&args.scene, &args.suite, args.task) {
+        (Some(p), _, _) => p.clone(),
+        (None, Some(suite), Some(task)) => task_scene(&args.scenes_root, suite, task)?,
+        _ => return Err("give --scene, or --suite with --task".into()),
+    };
+    let mut env = TabletopEnv::from_file(&scene_path)?;
+    let mut options = Info::new();
+    if let Some(k) = args.init_state {
+        options.insert("init_state".into(), InfoValue::Int(k));
+    }
+    let (mut obs, _) = env.reset(Some(args.seed), Some(&options))?;
     let mut expert = PickPlace::for_scene(&env.scene().spec);
     let mut taken = 0u32;
     let stop = |expert: &Option<PickPlace>, taken: u32| match (args.until, expert) {
@@ -91,7 +138,7 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let world = env.world().ok_or("the env has no world after reset")?;
     let declared = &env.scene().spec.cameras;
     if declared.is_empty() {
-        return Err(format!("{} declares no [[cameras]]", args.scene.display()).into());
+        return Err(format!("{} declares no [[cameras]]", scene_path.display()).into());
     }
     if let Some(unknown) = args
         .cameras
@@ -105,6 +152,13 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .filter(|c| args.cameras.is_empty() || args.cameras.contains(&c.name))
         .cloned()
+        .map(|mut c| {
+            if let Some(n) = args.size {
+                c.width = n;
+                c.height = n;
+            }
+            c
+        })
         .collect();
     std::fs::create_dir_all(&args.out)?;
     let prefix = args

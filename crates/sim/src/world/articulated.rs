@@ -64,6 +64,7 @@ pub(crate) fn part(
     frame: Pose,
     p: &PartSpec,
     color: [f32; 3],
+    groups: InteractionGroups,
 ) -> (PartBody, Vec<ColliderHandle>) {
     let part_frame = Pose::from_parts(Vector::from(p.frame_position), rotation_wxyz(p.frame_quat));
     let body = world
@@ -71,7 +72,7 @@ pub(crate) fn part(
         .insert(RigidBodyBuilder::dynamic().pose(frame * part_frame));
     let parts = p.geoms.iter().filter_map(geom_part).collect();
     let shade = color.map(|c| c * 0.8);
-    let colliders = attach_parts(world, body, parts, p.mass, IMPORTED_FRICTION, shade);
+    let colliders = attach_parts(world, body, parts, p.mass, IMPORTED_FRICTION, shade, groups);
     // Joint frames: X along the MJCF axis, origin at its anchor; frame 1 in the housing.
     let axis = Vector::from(p.axis).normalize_or(Vector::Z);
     let align = Rotation::from_rotation_arc(Vector::X, axis);

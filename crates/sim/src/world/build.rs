@@ -8,11 +8,25 @@ use rapier3d::prelude::*;
 
 /// Collision group of the robot's colliders.
 pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
-/// Collision group of everything else.
+/// Collision group of everything else (imported articulated fixtures: [`fixture_groups`]).
 pub(crate) const WORLD_GROUP: Group = Group::GROUP_2;
 
 pub(crate) fn world_groups() -> InteractionGroups {
     InteractionGroups::new(WORLD_GROUP, Group::ALL, InteractionTestMode::And)
+}
+
+/// Collision groups of the housing and moving parts of the `k`-th imported articulated fixture:
+/// a group of their own (instead of [`WORLD_GROUP`]) that they do not collide with; everything
+/// else (world colliders accept all groups, the robot all but its own) still collides with them. A part's
+/// contacts with its own housing and with the fixture's other parts are disabled anyway (the
+/// multibody's self contacts are off, the joint's contacts too); with the groups, Rapier's
+/// broad phase never creates those pairs (a cabinet: ~570 pairs that the narrow phase would
+/// visit and drop on every step). Contacts with everything else are unchanged. Groups 3-32
+/// are used in turn; fixtures 30 apart share a group (their parts would not collide with each
+/// other; no LIBERO scene has more than 4 articulated fixtures).
+pub(crate) fn fixture_groups(k: usize) -> InteractionGroups {
+    let own = Group::from_bits_truncate(1 << (2 + k % 30));
+    InteractionGroups::new(own, Group::ALL ^ own, InteractionTestMode::And)
 }
 
 /// The table as a fixed box whose top face is at `top_height`; returns its collider.
@@ -36,6 +50,7 @@ pub(crate) fn table(world: &mut PhysicsWorld, t: &TableSpec) -> ColliderHandle {
 /// Friction of imported (MJCF) fixture geoms: LIBERO's assets all use `friction="0.95 ..."`.
 pub(crate) const IMPORTED_FRICTION: f32 = 0.95;
 
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn attach_parts(
     world: &mut PhysicsWorld,
     body: RigidBodyHandle,
@@ -43,6 +58,7 @@ pub(crate) fn attach_parts(
     mass: f32,
     friction: f32,
     color: [f32; 3],
+    groups: InteractionGroups,
 ) -> Vec<ColliderHandle> {
     let total: f32 = parts
         .iter()
@@ -57,7 +73,7 @@ pub(crate) fn attach_parts(
                 .mass(mass * p.volume / total)
                 .friction(friction)
                 .friction_combine_rule(CoefficientCombineRule::Max)
-                .collision_groups(world_groups())
+                .collision_groups(groups)
                 .user_data(pack_color(color));
             world
                 .colliders
@@ -82,6 +98,7 @@ pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) ->
         spec.mass,
         spec.friction,
         spec.color,
+        world_groups(),
     );
     ObjectBody {
         name: spec.name.clone(),
@@ -108,8 +125,14 @@ pub(crate) fn insert_articulation(
 }
 
 /// A fixture: its housing boxes on a fixed body, plus the moving part of an articulation on a
-/// one-joint multibody rooted at the housing.
-pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f32) -> FixtureBody {
+/// one-joint multibody rooted at the housing. `articulated_index` numbers the imported
+/// articulated fixtures of the scene (their collision groups, [`fixture_groups`]).
+pub(crate) fn fixture(
+    world: &mut PhysicsWorld,
+    spec: &FixtureSpec,
+    table_top: f32,
+    articulated_index: usize,
+) -> FixtureBody {
     let frame = Pose::from_parts(
         Vector::new(
             spec.position[0],
@@ -119,11 +142,15 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
         Rotation::from_axis_angle(Vector::Z, spec.yaw),
     );
     let housing = world.bodies.insert(RigidBodyBuilder::fixed().pose(frame));
+    let groups = match spec.kind {
+        FixtureKind::Articulated { .. } => fixture_groups(articulated_index),
+        _ => world_groups(),
+    };
     let mut colliders = Vec::new();
     let mut housing_part = |builder: ColliderBuilder, friction: f32| {
         let c = builder
             .friction(friction)
-            .collision_groups(world_groups())
+            .collision_groups(groups)
             .user_data(pack_color(spec.color));
         world
             .colliders
@@ -142,7 +169,8 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
         FixtureKind::Static => None,
         FixtureKind::Articulated { .. } => {
             for p in &spec.parts {
-                let (body, cs) = super::articulated::part(world, housing, frame, p, spec.color);
+                let (body, cs) =
+                    super::articulated::part(world, housing, frame, p, spec.color, groups);
                 colliders.extend(cs);
                 parts.push(body);
             }
@@ -178,7 +206,15 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
                 })
                 .collect();
             let shade = spec.color.map(|c| c * 0.8);
-            colliders.extend(attach_parts(world, body, parts, *mass, 0.8, shade));
+            colliders.extend(attach_parts(
+                world,
+                body,
+                parts,
+                *mass,
+                0.8,
+                shade,
+                world_groups(),
+            ));
             // The drawer slides out of the front face, along the fixture's local -x.
             let joint = PrismaticJointBuilder::new(-Vector::X)
                 .local_anchor1(Vector::from(*drawer_offset))
@@ -211,7 +247,15 @@ pub(crate) fn fixture(world: &mut PhysicsWorld, spec: &FixtureSpec, table_top: f
                 volume: 1.0,
             };
             let shade = spec.color.map(|c| c * 0.5);
-            colliders.extend(attach_parts(world, body, vec![part], 0.05, 0.9, shade));
+            colliders.extend(attach_parts(
+                world,
+                body,
+                vec![part],
+                0.05,
+                0.9,
+                shade,
+                world_groups(),
+            ));
             let joint = RevoluteJointBuilder::new(Vector::Z)
                 .local_anchor1(Vector::from(*offset))
                 .local_anchor2(Vector::ZERO)

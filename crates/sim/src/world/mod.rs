@@ -12,7 +12,7 @@ mod shapes;
 mod tools;
 
 pub use articulated::PartBody;
-pub(crate) use build::{ROBOT_GROUP, WORLD_GROUP};
+pub(crate) use build::ROBOT_GROUP;
 pub use init_state::{InitState, InitStates, StatePose};
 pub(crate) use shapes::rotation_wxyz;
 
@@ -122,10 +122,17 @@ impl World {
         phys.integration_parameters.dt = PHYSICS_DT;
         phys.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
         let table = build::table(&mut phys, &spec.table);
+        let mut articulated = 0;
         let fixtures = spec
             .fixtures
             .iter()
-            .map(|f| build::fixture(&mut phys, f, spec.table.top_height))
+            .map(|f| {
+                let k = articulated;
+                if matches!(f.kind, crate::scene::FixtureKind::Articulated { .. }) {
+                    articulated += 1;
+                }
+                build::fixture(&mut phys, f, spec.table.top_height, k)
+            })
             .collect();
         let poses = placement::sample(spec, rng)?;
         let objects = spec
@@ -187,9 +194,11 @@ impl World {
             initial.push((n.to_string(), finger_target));
         }
         let options = BuildOptions {
+            // The robot collides with everything but itself: the world group and the groups
+            // of imported articulated fixtures (`build::fixture_groups`).
             collision_groups: InteractionGroups::new(
                 ROBOT_GROUP,
-                WORLD_GROUP,
+                Group::ALL ^ ROBOT_GROUP,
                 InteractionTestMode::And,
             ),
             initial_positions: initial.into_iter().map(|(n, q)| (n, q as f64)).collect(),

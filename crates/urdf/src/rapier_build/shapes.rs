@@ -1,8 +1,10 @@
 //! Conversions from the f64 description to rapier: poses, joint axis alignment and colliders.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use rapier3d::geometry::ColliderBuilder;
+use rapier3d::geometry::{ColliderBuilder, SharedShape};
 use rapier3d::math::{Pose, Real, Rotation, Vector};
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 use crate::error::UrdfError;
 use crate::mesh::read_stl_vertices;
@@ -23,6 +25,45 @@ pub(super) fn x_to_axis(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
         // axis = -x: any half turn about an axis orthogonal to x.
         UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
     })
+}
+
+/// A mesh file's content (FNV-1a hash and length) and scale: the key of the hull cache.
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct HullKey {
+    hash: u64,
+    len: usize,
+    scale: [u64; 3],
+}
+
+impl HullKey {
+    fn new(bytes: &[u8], scale: &Vector3<f64>) -> Self {
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        for &b in bytes {
+            hash = (hash ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+        Self {
+            hash,
+            len: bytes.len(),
+            scale: [scale.x.to_bits(), scale.y.to_bits(), scale.z.to_bits()],
+        }
+    }
+}
+
+/// Convex hulls already computed in this process, by mesh content and scale. Every world build
+/// (every env reset) builds the robot again; the hull of the same bytes is the same shape, so
+/// it is computed once and shared (`SharedShape` is reference-counted). Keyed by content, not
+/// path, so that a mesh file changed on disk is hulled again.
+static HULLS: std::sync::LazyLock<Mutex<HashMap<HullKey, SharedShape>>> =
+    std::sync::LazyLock::new(|| Mutex::new(HashMap::new()));
+
+fn cached_hull(key: &HullKey) -> Option<SharedShape> {
+    HULLS.lock().ok()?.get(key).cloned()
+}
+
+fn store_hull(key: HullKey, shape: SharedShape) {
+    if let Ok(mut map) = HULLS.lock() {
+        map.insert(key, shape);
+    }
 }
 
 pub(super) fn collider_for(
@@ -65,6 +106,10 @@ pub(super) fn collider_for(
                 path: path.clone(),
                 reason,
             };
+            let key = HullKey::new(&bytes, scale);
+            if let Some(shape) = cached_hull(&key) {
+                return Ok((ColliderBuilder::new(shape), Isometry3::identity()));
+            }
             let vertices = read_stl_vertices(&bytes).map_err(|e| bad(e.0))?;
             let points: Vec<Vector> = vertices
                 .iter()
@@ -87,6 +132,7 @@ pub(super) fn collider_for(
             }))
             .map_err(|_| bad("convex hull computation failed".to_string()))?;
             let builder = hull.ok_or_else(|| bad("degenerate convex hull".to_string()))?;
+            store_hull(key, builder.shape.clone());
             (builder, Isometry3::identity())
         }
     })
@@ -95,6 +141,42 @@ pub(super) fn collider_for(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mesh_hulls_are_computed_once_and_equal_a_fresh_hull() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/robots/panda/meshes/link1.stl");
+        let geometry = Geometry::Mesh {
+            filename: "link1.stl".into(),
+            path: path.clone(),
+            scale: Vector3::new(1.0, 1.0, 1.0),
+        };
+        let (a, _) = collider_for("link1", &geometry).unwrap();
+        let (b, _) = collider_for("link1", &geometry).unwrap();
+        assert!(
+            std::sync::Arc::ptr_eq(&a.shape.0, &b.shape.0),
+            "second build hulls again"
+        );
+        let vertices = read_stl_vertices(&std::fs::read(&path).unwrap()).unwrap();
+        let points: Vec<Vector> = vertices
+            .iter()
+            .map(|p| Vector::new(p[0], p[1], p[2]))
+            .collect();
+        let fresh = SharedShape::convex_hull(&points).unwrap();
+        let (cached, fresh) = (
+            b.shape.as_convex_polyhedron().unwrap(),
+            fresh.as_convex_polyhedron().unwrap(),
+        );
+        assert_eq!(cached.points(), fresh.points());
+        // Another scale is another hull.
+        let scaled = Geometry::Mesh {
+            filename: "link1.stl".into(),
+            path,
+            scale: Vector3::new(2.0, 1.0, 1.0),
+        };
+        let (c, _) = collider_for("link1", &scaled).unwrap();
+        assert!(!std::sync::Arc::ptr_eq(&a.shape.0, &c.shape.0));
+    }
 
     #[test]
     fn x_to_axis_maps_x_onto_any_axis() {

@@ -1,5 +1,6 @@
 //! Simulation benchmark: control steps/s of one env (random and scripted actions) and of a
-//! VecEnv on all cores, LIBERO-Spatial-style scene, no rendering. Prints medians over
+//! VecEnv on all cores, LIBERO-Spatial-style scene, no rendering; or, with `--libero`, task 0 of
+//! every LIBERO suite against that scene in the same run (`libero.rs`). Prints medians over
 //! `--runs` runs; the last stdout line is one JSON object.
 
 use anyhow::{Context, Result};
@@ -12,6 +13,8 @@ use rand::{Rng, SeedableRng, rngs::StdRng};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
+
+mod libero;
 
 /// Measure simulator throughput (control steps per second, 1 step = 25 physics substeps).
 #[derive(Parser, Debug)]
@@ -33,76 +36,20 @@ struct Args {
     /// against `--scene` measured in the same run; reports steps/s, reset time and the ratio.
     #[arg(long)]
     libero: bool,
+    /// With `--libero`: measure only these rows (`baseline` or a suite name; repeatable).
+    #[arg(long = "only")]
+    only: Vec<String>,
+    /// With `--libero`: skip the runs with both cameras (128 x 128, Mesa lavapipe on a machine
+    /// without a GPU).
+    #[arg(long)]
+    no_cameras: bool,
+    /// With `--libero`: print each scene's contact statistics at the end of its first run
+    /// (colliders, bodies asleep, contact pairs by owner, solver contacts) to stderr.
+    #[arg(long)]
+    stats: bool,
 }
 
-fn libero_random(scene: &Arc<Scene>, steps: usize, seed: u64) -> Result<(f64, f64)> {
-    use phaselora_gym::{Info, InfoValue};
-    let mut env = TabletopEnv::new(scene.clone())?;
-    let mut opts = Info::new();
-    if scene.spec.init_states.is_some() {
-        opts.insert("init_state".into(), InfoValue::Int(0));
-        env.init_states()?;
-    }
-    let t = Instant::now();
-    env.reset(Some(seed), Some(&opts))?;
-    let reset_s = t.elapsed().as_secs_f64();
-    let mut rng = StdRng::seed_from_u64(seed);
-    let actions: Vec<Vec<f32>> = (0..steps).map(|_| random_action(&mut rng)).collect();
-    let t = Instant::now();
-    for a in &actions {
-        env.step(a)?;
-    }
-    Ok((steps as f64 / t.elapsed().as_secs_f64(), reset_s))
-}
-
-fn libero_bench(args: &Args) -> Result<()> {
-    let mut scenes = vec![("baseline".to_string(), Arc::new(Scene::load(&args.scene)?))];
-    for suite in phaselora_libero::SUITES {
-        let path =
-            phaselora::libero_scenes::scene_path(std::path::Path::new("scenes/libero"), suite, 0)?;
-        scenes.push((suite.to_string(), Arc::new(Scene::load(&path)?)));
-    }
-    let mut rows = Vec::new();
-    for (label, scene) in &scenes {
-        let mut rate = Vec::new();
-        let mut reset = Vec::new();
-        for run in 0..args.runs {
-            let (r, t) = libero_random(scene, args.steps, run as u64)?;
-            rate.push(r);
-            reset.push(t);
-        }
-        let (r, t) = (median(rate), median(reset));
-        eprintln!(
-            "{label:16} {:28} {r:8.1} steps/s  reset {:6.1} ms",
-            scene.spec.name,
-            t * 1e3
-        );
-        rows.push((label.clone(), scene.spec.name.clone(), r, t));
-    }
-    let base = rows[0].2;
-    println!(
-        "scene, random actions, no cameras ({} runs x {} steps, medians; ratio to {} in the same run)",
-        args.runs, args.steps, rows[0].1
-    );
-    for (label, name, r, t) in &rows {
-        println!(
-            "  {label:16} {name:28} {r:8.1} steps/s  {:5.2}x  reset {:6.1} ms",
-            r / base,
-            t * 1e3
-        );
-    }
-    let json: Vec<serde_json::Value> = rows
-        .iter()
-        .map(|(l, n, r, t)| serde_json::json!({"suite": l, "scene": n, "steps_per_s": r, "ratio_to_baseline": r / base, "reset_ms": t * 1e3}))
-        .collect();
-    println!(
-        "{}",
-        serde_json::json!({"bench": "sim_libero", "runs": args.runs, "steps": args.steps, "rows": json})
-    );
-    Ok(())
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
     if n % 2 == 1 {
@@ -112,7 +59,7 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-fn random_action(rng: &mut StdRng) -> Vec<f32> {
+pub(crate) fn random_action(rng: &mut StdRng) -> Vec<f32> {
     (0..7)
         .map(|i| {
             if i == 6 {
@@ -173,7 +120,7 @@ fn vec_random(
 fn main() -> Result<()> {
     let args = Args::parse();
     if args.libero {
-        return libero_bench(&args);
+        return libero::bench(&args);
     }
     let scene = Arc::new(Scene::load(&args.scene)?);
     let cores = std::thread::available_parallelism()
