@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use phaselora::demo::{record_episode, to_policy_images};
+use phaselora::demo::{ActionNoise, record_episode_with_noise, to_policy_images};
 use phaselora_policy::dataset::{EpisodeMeta, EpisodeWriter};
 use std::path::PathBuf;
 
@@ -55,6 +55,18 @@ struct Args {
     /// Only the first N tasks of the suite.
     #[arg(long)]
     tasks: Option<usize>,
+    /// DART-style noise injection with `--scene` (off by default; the paper's demonstrations
+    /// have none): std of seeded Gaussian noise, in action units, added to the translation
+    /// dims of the action applied to the env; the recorded label stays the expert's clean
+    /// action. Seeded by the episode seed.
+    #[arg(long, default_value_t = 0.0, conflicts_with = "suite")]
+    action_noise: f32,
+    /// Std of the injected noise on the rotation dims (default: `--action-noise`).
+    #[arg(long, conflicts_with = "suite")]
+    rotation_noise: Option<f32>,
+    /// Step-to-step correlation of the injected noise (AR(1), 0 = independent per step).
+    #[arg(long, default_value_t = 0.0, conflicts_with = "suite")]
+    noise_corr: f32,
 }
 
 fn main() -> Result<()> {
@@ -92,6 +104,10 @@ fn main() -> Result<()> {
         );
         return Ok(());
     }
+    let rot = args.rotation_noise.unwrap_or(args.action_noise);
+    let noise = (args.action_noise > 0.0 || rot > 0.0)
+        .then(|| ActionNoise::new(args.action_noise, rot, args.noise_corr))
+        .transpose()?;
     let (mut kept, mut total, mut steps) = (0u32, 0u32, 0usize);
     for scene_path in &args.scenes {
         let mut env = phaselora_sim::make(scene_path)
@@ -102,7 +118,7 @@ fn main() -> Result<()> {
         let scene = env.inner().scene().clone();
         for ep in 0..args.episodes {
             let seed = args.seed + ep as u64;
-            let demo = record_episode(&mut env, seed)?;
+            let demo = record_episode_with_noise(&mut env, seed, noise)?;
             total += 1;
             if !demo.success && !args.keep_failures {
                 eprintln!(

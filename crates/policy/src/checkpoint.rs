@@ -240,6 +240,8 @@ pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
     if let Some(p) = raw.get_mut("policy").and_then(|p| p.as_object_mut()) {
         p.entry("resize_with_pad")
             .or_insert(serde_json::Value::Bool(false));
+        // Before `execute_steps` was a field, every checkpoint executed 5 steps per chunk.
+        p.entry("execute_steps").or_insert(serde_json::json!(5));
     }
     let meta: CheckpointMeta = serde_json::from_value(raw).map_err(|e| PolicyError::Json {
         path: meta_path.clone(),

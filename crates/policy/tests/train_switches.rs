@@ -133,3 +133,17 @@ fn resize_with_pad_and_no_crop_train_and_infer() {
         phaselora_policy::inference::policy::Policy::load(dir.join("ck"), &Device::flex()).unwrap();
     assert!(p.cfg.resize_with_pad);
 }
+
+#[test]
+fn checkpoints_written_before_execute_steps_load_with_five() {
+    // runs/learned's committed fine-tunes predate the field.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../runs/learned/ft_lora_spatial/checkpoint");
+    let raw = std::fs::read_to_string(dir.join("checkpoint.json")).unwrap();
+    assert!(
+        !raw.contains("execute_steps"),
+        "the fixture now has the field"
+    );
+    let (meta, _, _) = phaselora_policy::checkpoint::load_meta(&dir).unwrap();
+    assert_eq!(meta.policy.execute_steps, 5);
+}

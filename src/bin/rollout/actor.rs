@@ -27,7 +27,24 @@ pub enum Actor {
         queue: Vec<[f32; 7]>,
         p: Vec<f32>,
         e: Vec<f32>,
+        /// `--temporal-ensemble`: the weight constant and the live chunks `(first step, actions)`.
+        ensemble: Option<(f32, Vec<(usize, Vec<[f32; 7]>)>)>,
     },
+}
+
+/// ACT's temporal ensemble: the mean of every live chunk's action for step `t`, weighted
+/// `exp(-m * i)` with `i = 0` for the oldest chunk; chunks that end before `t` are dropped.
+fn ensemble_action(m: f32, chunks: &mut Vec<(usize, Vec<[f32; 7]>)>, t: usize) -> [f32; 7] {
+    chunks.retain(|(start, a)| start + a.len() > t);
+    let (mut sum, mut wsum) = ([0.0f32; 7], 0.0f32);
+    for (i, (start, a)) in chunks.iter().enumerate() {
+        let w = (-m * i as f32).exp();
+        for (s, v) in sum.iter_mut().zip(a[t - start]) {
+            *s += w * v;
+        }
+        wsum += w;
+    }
+    sum.map(|s| s / wsum)
 }
 
 /// A policy query made at this step: P̂, Ê and the per-layer d_t.
@@ -84,6 +101,7 @@ impl Actor {
                     queue: Vec::new(),
                     p: Vec::new(),
                     e: Vec::new(),
+                    ensemble: args.temporal_ensemble.map(|m| (m, Vec::new())),
                 }
             }
         })
@@ -154,9 +172,13 @@ impl Actor {
                 queue,
                 p,
                 e,
+                ensemble,
             } => {
                 policy.reset(seed);
                 tracker.reset();
+                if let Some((_, chunks)) = ensemble {
+                    chunks.clear();
+                }
                 queue.clear();
                 p.clear();
                 e.clear();
@@ -193,8 +215,18 @@ impl Actor {
                 queue,
                 p,
                 e,
+                ensemble,
             } => {
                 let mut query = None;
+                if let Some((m, chunks)) = ensemble {
+                    let chunk = policy.infer(&policy_observation(obs, instruction))?;
+                    p.extend(chunk.p_hat);
+                    e.extend(chunk.e_hat);
+                    let d_t = tracker.query(chunk.p_hat, chunk.e_hat);
+                    query = Some((chunk.p_hat, chunk.e_hat, d_t));
+                    chunks.push((t, chunk.actions.clone()));
+                    return Ok((ensemble_action(*m, chunks, t), None, query));
+                }
                 if queue.is_empty() {
                     let chunk = policy.infer(&policy_observation(obs, instruction))?;
                     p.extend(chunk.p_hat);
@@ -243,5 +275,26 @@ impl Actor {
                 format!("mean P̂ {:.2} Ê {:.2}", mean(p), mean(e)),
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ensemble_action;
+
+    #[test]
+    fn temporal_ensemble_weights_older_chunks_more_and_drops_ended_ones() {
+        let c = |v: f32, n: usize| vec![[v; 7]; n];
+        // One chunk: its own action.
+        let mut chunks = vec![(0, c(1.0, 3))];
+        assert_eq!(ensemble_action(0.5, &mut chunks, 1), [1.0; 7]);
+        // Two chunks for step 2: weights 1 (oldest) and e^-0.5.
+        chunks.push((2, c(0.0, 3)));
+        let w = (-0.5f32).exp();
+        let a = ensemble_action(0.5, &mut chunks, 2);
+        assert!((a[0] - 1.0 / (1.0 + w)).abs() < 1e-6, "{a:?}");
+        // Step 3: the first chunk (steps 0-2) has ended and is dropped.
+        assert_eq!(ensemble_action(0.5, &mut chunks, 3), [0.0; 7]);
+        assert_eq!(chunks.len(), 1);
     }
 }

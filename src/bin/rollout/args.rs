@@ -70,6 +70,13 @@ pub struct Args {
     /// every chunk starts from the same point).
     #[arg(long, default_value_t = 1.0)]
     pub noise_scale: f32,
+    /// Temporal ensembling of chunks (ACT, Zhao et al. 2023), off by default (the paper executes
+    /// the first 5 actions of each chunk, no ensembling): query the policy at every step and
+    /// execute the weighted mean of every live chunk's prediction for this step, weight
+    /// `exp(-M * i)` for the i-th oldest chunk (ACT: M = 0.01 with 100-step chunks). Costs one
+    /// inference per step instead of one per 5.
+    #[arg(long, value_name = "M")]
+    pub temporal_ensemble: Option<f32>,
     /// Write a Rerun recording to this `.rrd` file.
     #[arg(long, value_name = "OUT.rrd")]
     pub rerun: Option<PathBuf>,
