@@ -22,6 +22,14 @@ VARIANTS = json.loads(os.environ.get("VARIANTS", "null")) or {
     "dart|": "round 2: DART demos (std 0.15, corr 0.8), pretrain 1500 steps",
 }
 
+# Evaluation-time ablations of a final checkpoint: (task -> (SUBDIR, file), label, fine-tune steps).
+EVAL_ABLATIONS = [
+    (lambda t: ("", f"eval_noise0_{adapter}_{t}.jsonl"), "round 1 + `rollout --noise-scale 0`", 600),
+    (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 clean + `rollout --temporal-ensemble 0.1`", 600),
+    (lambda t: ("dart", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 DART + `rollout --temporal-ensemble 0.1`", 600),
+    (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}_long.jsonl"), "round 2 clean, fine-tune 1500 steps, + `--temporal-ensemble 0.1`", 1500),
+]
+
 def load(path):
     if not os.path.exists(path):
         return None
@@ -127,7 +135,7 @@ import matplotlib.pyplot as plt
 
 colours = {"spatial": "tab:blue", "piper": "tab:red"}
 styles = ["-", "--", "-.", ":"]
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5))
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(16, 5.5))
 for k, sub in enumerate(subs):
     pre = losses(path(sub, "pretrain/metrics.jsonl"))
     if pre:
@@ -144,7 +152,7 @@ for t in tasks:
         c = v["curve"]
         if c:
             xmax = max(xmax, max(x for x, _, _ in c))
-            ax2.plot([x for x, _, _ in c], [y for _, y, _ in c], "o", ls=styles[k % 4],
+            ax2.plot([x for x, _, _ in c], [y for _, y, _ in c], "osD"[k % 3], ls=styles[k % 4],
                      color=colours[t], label=f"{t}: {v['label']}")
     vs = list(summary["tasks"][t]["variants"].values())
     if vs:
@@ -152,16 +160,22 @@ for t in tasks:
         if r:
             ax2.axhline(sum(a for a, _ in r) / sum(b for _, b in r), color=colours[t],
                         ls=(0, (1, 3)), lw=1, label=f"{t}: open-loop replay (mean of 3 demos)")
+for t in tasks:
+    for k, (f, label, steps) in enumerate(EVAL_ABLATIONS[1:]):
+        r = rate(load(path(*f(t))))
+        if r:
+            ax2.plot([steps], [r[0] / r[1]], marker="*^vP"[k % 4], ms=11, ls="none", color=colours[t],
+                     label=f"{t}: {label}")
 ax1.set_yscale("log")
 ax1.set_xlabel("optimizer step (each fine-tune drawn after its pretraining)")
 ax1.set_ylabel("flow loss, mean over the 7 action dims (25-step mean)")
-ax1.legend(fontsize=6)
+ax1.legend(fontsize=6, loc="upper right")
 ax2.axhline(1.0, color="0.5", ls=":", label="scripted expert (both tasks)")
 ax2.set_ylim(-0.02, 1.05)
 ax2.set_xlim(-30, xmax + 30)
 ax2.set_xlabel("LoRA fine-tuning step")
 ax2.set_ylabel("closed-loop success, 50 held-out seeds (100-149)")
-ax2.legend(fontsize=6, loc="center right")
+ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
 fig.tight_layout()
 fig.savefig(f"{run}/learning_curve.png", dpi=90)
 
@@ -176,9 +190,11 @@ for t in tasks:
         rep = " / ".join(fmt(v["replay"][s]) for s in (5000, 5001, 5002))
         for x, y, n in v["curve"]:
             lines.append(f"| {names[t]} | {v['label']} | {x} | {fmt((round(y * n), n))} | {rep} | {fmt(v['expert'])} |")
-    extra = rate(load(path("", f"eval_noise0_{adapter}_{t}.jsonl")))
-    if extra:
-        lines.append(f"| {names[t]} | round 1, `rollout --noise-scale 0` | 600 | {fmt(extra)} | see round 1 | see round 1 |")
+    # Evaluation-time ablations of a variant's final checkpoint: (file, label).
+    for f, label, steps in EVAL_ABLATIONS:
+        extra = rate(load(path(*f(t))))
+        if extra:
+            lines.append(f"| {names[t]} | {label} | {steps} | {fmt(extra)} | as above | as above |")
 lines += ["", "| task: who | episodes | mean max lift (m) | never closed | mean gripper flips | mean blocked-descent steps | mean hover share | mean max orientation drift (rad) | mean final object-target xy (m) |",
           "|---|---|---|---|---|---|---|---|---|"]
 def drow(label, rows):
@@ -193,6 +209,11 @@ for t in tasks:
         pol = load(path(sub, f"eval_{adapter}_{t}{tag}.jsonl")) or []
         drow(f"{t}: {v['label']}, successes", [r for r in pol if r["success"]])
         drow(f"{t}: {v['label']}, failures", [r for r in pol if not r["success"]])
+for t in tasks:
+    for f, label, _ in EVAL_ABLATIONS[1:]:
+        rows = load(path(*f(t))) or []
+        drow(f"{t}: {label}, successes", [r for r in rows if r["success"]])
+        drow(f"{t}: {label}, failures", [r for r in rows if not r["success"]])
 drow("old PhaseLoRA checkpoint (runs/spatial_phaselora), seeds 5000-5005", load(path("", "diagnose_old/old_phaselora_seeds5000.jsonl")))
 lines += ["", "| stage | CPU seconds (user + sys) | wall seconds | load average at the end (1/5/15 min) |", "|---|---|---|---|"]
 for k, v in cpu.items():
