@@ -19,7 +19,7 @@ pub enum Actor {
     /// The observation-driven expert (hand-written scenes with one primitive `on` goal).
     Scripted(Option<PickPlace>),
     /// The goal-driven expert (any task whose goals it has skills for).
-    Goal(Option<GoalExpert>),
+    Goal(Option<Box<GoalExpert>>),
     Replay(Replay),
     Learned {
         policy: Box<Policy>,
@@ -28,13 +28,16 @@ pub enum Actor {
         p: Vec<f32>,
         e: Vec<f32>,
         /// `--temporal-ensemble`: the weight constant and the live chunks `(first step, actions)`.
-        ensemble: Option<(f32, Vec<(usize, Vec<[f32; 7]>)>)>,
+        ensemble: Option<(f32, LiveChunks)>,
     },
 }
 
+/// Chunks still covering the current step: `(first step, actions)`.
+type LiveChunks = Vec<(usize, Vec<[f32; 7]>)>;
+
 /// ACT's temporal ensemble: the mean of every live chunk's action for step `t`, weighted
 /// `exp(-m * i)` with `i = 0` for the oldest chunk; chunks that end before `t` are dropped.
-fn ensemble_action(m: f32, chunks: &mut Vec<(usize, Vec<[f32; 7]>)>, t: usize) -> [f32; 7] {
+fn ensemble_action(m: f32, chunks: &mut LiveChunks, t: usize) -> [f32; 7] {
     chunks.retain(|(start, a)| start + a.len() > t);
     let (mut sum, mut wsum) = ([0.0f32; 7], 0.0f32);
     for (i, (start, a)) in chunks.iter().enumerate() {
@@ -165,7 +168,7 @@ impl Actor {
             Actor::Scripted(expert) => {
                 *expert = Some(PickPlace::for_scene(&scene.spec).context("checked at start")?);
             }
-            Actor::Goal(expert) => *expert = Some(GoalExpert::for_scene(&scene.spec)?),
+            Actor::Goal(expert) => *expert = Some(Box::new(GoalExpert::for_scene(&scene.spec)?)),
             Actor::Learned {
                 policy,
                 tracker,
