@@ -20,6 +20,7 @@ VARIANTS = json.loads(os.environ.get("VARIANTS", "null")) or {
     "|": "round 1: clean demos, pretrain 1000 steps",
     "clean|": "round 2: clean demos, pretrain 1500 steps",
     "dart|": "round 2: DART demos (std 0.15, corr 0.8), pretrain 1500 steps",
+    "clean|_long": "round 2: clean demos, pretrain 1500 steps, 1500-step fine-tune",
 }
 
 # Evaluation-time ablations of a final checkpoint: (task -> (SUBDIR, file), label, fine-tune steps).

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Issue 11, round 2 ablations on the pipelines of experiments/learned_dart.sh (run those first):
+# temporal ensembling at evaluation (`rollout --temporal-ensemble 0.1`, off by default; the paper
+# executes 5 of 10 actions per chunk) of the clean and DART fine-tunes, and a 1500-step Piper
+# fine-tune of the clean base. Same held-out seeds (100-149); CPU / wall seconds and the load
+# average go to <OUT>/cpu.tsv. Finished stages are skipped.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=target/release
+M=${M:-0.1}
+scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
+timed() { # out dir, stage name, then the command
+  local out=$1 name=$2; shift 2
+  local start; start=$(date +%s)
+  /usr/bin/time -f "%U %S" -o "$out/.time_$name" "$@"
+  read -r u s < "$out/.time_$name"
+  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$out/cpu.tsv"
+}
+evaluate() { # out dir, task, run tag (e.g. _long), extra rollout flags, file name
+  local out=$1 task=$2 tag=$3 flags=$4 name=$5
+  [ -f "$out/$name.jsonl" ] && return
+  timed "$out" "$name" $bin/rollout --scene "$(scene_of "$task")" --episodes 50 --seed 100 \
+      --policy "$out/ft_lora_$task$tag/checkpoint" --json $flags > "$out/$name.jsonl.tmp"
+  mv "$out/$name.jsonl.tmp" "$out/$name.jsonl"
+  echo "$out $name: $(grep -c '"success":true' "$out/$name.jsonl")/50"
+}
+for out in runs/learned/clean runs/learned/dart; do
+  for task in spatial piper; do
+    evaluate $out $task "" "--temporal-ensemble $M" "eval_te${M}_lora_$task"
+  done
+done
+out=runs/learned/clean
+run=$out/ft_lora_piper_long
+if [ ! -f "$run/DONE" ]; then
+  resume=""; [ -d "$run/checkpoint" ] && resume="--resume"
+  timed $out ft_lora_piper_long $bin/train finetune --data runs/demos/piper_clean --base $out/pretrain/checkpoint \
+      --adapter lora --steps 1500 --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 --schedule cosine \
+      --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0 --out "$run" $resume
+  touch "$run/DONE"
+fi
+evaluate $out piper _long "--temporal-ensemble $M" "eval_te${M}_lora_piper_long"
+evaluate $out piper _long "" eval_lora_piper_long
