@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Issue 11, round 2 ablations on the pipelines of experiments/learned_dart.sh (run those first):
 # temporal ensembling at evaluation (`rollout --temporal-ensemble 0.1`, off by default; the paper
-# executes 5 of 10 actions per chunk) of the clean and DART fine-tunes, and a 1500-step Piper
-# fine-tune of the clean base. Same held-out seeds (100-149); CPU / wall seconds and the load
+# executes 5 of 10 actions per chunk) of the clean and DART fine-tunes, and 1500-step fine-tunes
+# (Piper, then Spatial) of the clean base. Same held-out seeds (100-149); CPU / wall seconds and the load
 # average go to <OUT>/cpu.tsv. Finished stages are skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,13 +30,15 @@ for out in runs/learned/clean runs/learned/dart; do
   done
 done
 out=runs/learned/clean
-run=$out/ft_lora_piper_long
-if [ ! -f "$run/DONE" ]; then
-  resume=""; [ -d "$run/checkpoint" ] && resume="--resume"
-  timed $out ft_lora_piper_long $bin/train finetune --data runs/demos/piper_clean --base $out/pretrain/checkpoint \
-      --adapter lora --steps 1500 --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 --schedule cosine \
-      --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0 --out "$run" $resume
-  touch "$run/DONE"
-fi
-evaluate $out piper _long "--temporal-ensemble $M" "eval_te${M}_lora_piper_long"
-evaluate $out piper _long "" eval_lora_piper_long
+for task in ${LONG_TASKS:-piper spatial}; do
+  run=$out/ft_lora_${task}_long
+  if [ ! -f "$run/DONE" ]; then
+    resume=""; [ -d "$run/checkpoint" ] && resume="--resume"
+    timed $out ft_lora_${task}_long $bin/train finetune --data runs/demos/${task}_clean --base $out/pretrain/checkpoint \
+        --adapter lora --steps 1500 --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 --schedule cosine \
+        --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0 --out "$run" $resume
+    touch "$run/DONE"
+  fi
+  evaluate $out $task _long "" eval_lora_${task}_long
+  evaluate $out $task _long "--temporal-ensemble $M" "eval_te${M}_lora_${task}_long"
+done

@@ -57,7 +57,12 @@ def path(sub, name):
 
 def ft_steps(sub, t, tag):
     p = path(sub, f"ft_{adapter}_{t}{tag}/checkpoint/train_state.json")
-    return json.load(open(p))["step"] if os.path.exists(p) else None
+    if os.path.exists(p):
+        return json.load(open(p))["step"]
+    # Checkpoint not committed: a finished run (DONE) ends at its last logged step.
+    m = load(path(sub, f"ft_{adapter}_{t}{tag}/metrics.jsonl"))
+    done = os.path.exists(path(sub, f"ft_{adapter}_{t}{tag}/DONE"))
+    return max(r["step"] for r in m) if m and done else None
 
 def curve_of(sub, t, tag):
     pts = []
