@@ -183,7 +183,7 @@ ax2.set_xlabel("LoRA fine-tuning step")
 ax2.set_ylabel("closed-loop success, 50 held-out seeds (100-149)")
 ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
 fig.tight_layout()
-fig.savefig(f"{run}/learning_curve.png", dpi=90)
+fig.savefig(f"{run}/learning_curve.png", dpi=90, bbox_inches="tight")
 
 def fmt(r):
     return "-" if not r else f"{r[0]}/{r[1]} ({100 * r[0] / r[1]:.0f} %)"
