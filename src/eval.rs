@@ -22,6 +22,8 @@ pub fn step_limit(suite: &str) -> Option<u32> {
         "libero_goal" => 300,
         "libero_10" => 520,
         "libero_90" => 400,
+        // The Piper tasks: the scenes' own episode length.
+        "piper_real" => 250,
         _ => return None,
     })
 }

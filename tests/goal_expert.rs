@@ -44,12 +44,48 @@ fn plans_switch_on_before_placing_and_place_objects_in_bddl_order() {
 
 #[test]
 fn goals_without_a_skill_are_refused_with_the_reason() {
-    let e = GoalExpert::for_scene(&scene("libero_goal", 7).spec).unwrap_err();
+    // Pulling the microwave door open needs a handle grasp (LIBERO-90 task 35).
+    let e = GoalExpert::for_scene(&scene("libero_90", 35).spec).unwrap_err();
     assert!(matches!(e, ExpertError::NoSkill { .. }), "{e}");
-    assert!(e.to_string().contains("turn_on"), "{e}");
-    // Into a drawer needs it opened first.
-    let e = GoalExpert::for_scene(&scene("libero_goal", 3).spec).unwrap_err();
-    assert!(e.to_string().contains("open"), "{e}");
+    assert!(e.to_string().contains("door"), "{e}");
+    // Drawers, knobs, closing doors, pushes and the caddy have skills.
+    for (suite, id) in [
+        ("libero_goal", 0),
+        ("libero_goal", 3),
+        ("libero_goal", 5),
+        ("libero_goal", 7),
+        ("libero_10", 3),
+        ("libero_10", 5),
+        ("libero_10", 9),
+    ] {
+        GoalExpert::for_scene(&scene(suite, id).spec)
+            .unwrap_or_else(|e| panic!("{suite} {id}: {e}"));
+    }
+}
+
+#[test]
+fn into_a_drawer_opens_it_first_and_pushes_are_pushes() {
+    // LIBERO-goal 3's goal is in(bowl, top drawer) alone: an implied open comes first.
+    let plan = phaselora_sim::expert::plan::plan(&scene("libero_goal", 3).spec).unwrap();
+    assert_eq!(plan.len(), 2);
+    assert_eq!(plan[0].goal.predicate, "open");
+    assert_eq!(plan[0].goal.args, ["wooden_cabinet_1_top_region"]);
+    // LIBERO-10 3: in(bowl, bottom drawer) & close: an implied open, skipped once the bowl is
+    // in, then in, then close.
+    let plan = phaselora_sim::expert::plan::plan(&scene("libero_10", 3).spec).unwrap();
+    let names: Vec<&str> = plan.iter().map(|p| p.goal.predicate.as_str()).collect();
+    assert_eq!(names, ["open", "in", "close"], "{names:?}");
+    assert_eq!(
+        plan[0].unless.as_ref().map(|u| u.predicate.as_str()),
+        Some("in")
+    );
+    // "push the plate to the front of the stove" is a push.
+    let plan = phaselora_sim::expert::plan::plan(&scene("libero_goal", 5).spec).unwrap();
+    assert!(
+        matches!(plan[0].skill, Skill::Push { .. }),
+        "{:?}",
+        plan[0].skill
+    );
 }
 
 #[test]

@@ -43,7 +43,12 @@ impl GripperController {
 
     /// Finger target (m) for the current command.
     pub fn target(&self) -> f32 {
-        let t = 0.5 * (self.current + 1.0);
+        self.target_at(self.current)
+    }
+
+    /// Finger target (m) for command `c`.
+    pub fn target_at(&self, c: f32) -> f32 {
+        let t = 0.5 * (c.clamp(-1.0, 1.0) + 1.0);
         self.open + (self.closed - self.open) * t
     }
 

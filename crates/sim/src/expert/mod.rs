@@ -11,26 +11,33 @@
 //! rotation actions.
 //!
 //! Skills: pick (top-down; hollow objects by their rim, fingers across the wall; boxes with
-//! the fingers across their narrow side), place on (object, table region, fixture site) and
-//! place in (basket, bowl; drawer and microwave sites are targets like any site). Opening,
-//! closing and turning fixtures are **not implemented yet**: [`GoalExpert::for_scene`]
-//! returns [`ExpertError::NoSkill`] for such goals.
+//! the fingers across their narrow side), place on (object, table region, fixture site),
+//! place in (basket, bowl, caddy, drawer, microwave: sites are targets like any site), open a
+//! drawer (grasp its handle, pull), close a drawer (push its handle), turn a knob or close a
+//! door (push the part's outermost point along its arc: [`articulate`],
+//! [`contact_skills`]) and push an object to a table region. Pulling a door open has no skill:
+//! [`GoalExpert::for_scene`] returns [`ExpertError::NoSkill`] for such goals, and an implied
+//! one reports [`Phase::Unsupported`] at run time.
 //!
 //! Optional seeded noise ([`GoalExpert::with_noise`]): Gaussian noise of a given standard
 //! deviation added to the six arm entries of every action (clipped to [-1, 1]), from the
 //! expert's own ChaCha8 stream; off by default (reference runs).
 
+pub mod articulate;
+pub mod contact_skills;
 pub mod geometry;
 pub mod pick_place;
 pub mod plan;
+mod targets;
 
 use crate::env::observe_state;
+use crate::obs::Observation;
 use crate::scene::{ClosingAxis, SceneFile};
 use crate::scripted::{closing_axis_yaw, downward_axis, rotation_columns, tilt_error};
 use crate::world::World;
-use geometry::{ObjectGeometry, bounds, rotate};
+use contact_skills::{Command, HandState};
+use geometry::ObjectGeometry;
 pub use pick_place::Phase;
-use pick_place::PlaceTarget;
 pub use plan::{Destination, PlanError, PlanStep, Skill};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -73,29 +80,15 @@ impl GoalExpert {
     /// The expert for a scene, or why there is none.
     pub fn for_scene(scene: &SceneFile) -> Result<Self, ExpertError> {
         let plan = plan::plan(scene)?;
-        if let Some(s) = plan
-            .iter()
-            .find(|s| matches!(s.skill, Skill::Articulate { .. }))
-        {
-            return Err(ExpertError::NoSkill {
-                skill: s.goal.predicate.clone(),
-                goal: format!("{}({})", s.goal.predicate, s.goal.args.join(", ")),
-            });
-        }
-        // Putting something into a fixture (drawer, microwave) needs it open first.
+        // Pulling a door open needs a handle grasp (no skill): refuse explicit goals.
         for s in &plan {
-            if let Skill::PickPlace {
-                destination: Destination::Site(site),
-                inside: true,
-                ..
-            } = &s.skill
-                && scene
-                    .sites
-                    .iter()
-                    .any(|x| &x.name == site && scene.fixtures.iter().any(|f| f.name == x.owner))
+            if let Skill::Articulate { target, predicate } = &s.skill
+                && predicate == "open"
+                && s.unless.is_none()
+                && articulate::is_door(scene, target)
             {
                 return Err(ExpertError::NoSkill {
-                    skill: "open (implied: the site is inside a fixture)".into(),
+                    skill: "open a door (pull by its handle)".into(),
                     goal: format!("{}({})", s.goal.predicate, s.goal.args.join(", ")),
                 });
             }
@@ -145,7 +138,7 @@ impl GoalExpert {
     pub fn object_of_interest(&self) -> Option<&str> {
         let i = self.last.map(|l| l.0).unwrap_or(0);
         self.plan.get(i).map(|s| match &s.skill {
-            Skill::PickPlace { object, .. } => object.as_str(),
+            Skill::PickPlace { object, .. } | Skill::Push { object, .. } => object.as_str(),
             Skill::Articulate { target, .. } => target.as_str(),
         })
     }
@@ -160,49 +153,83 @@ impl GoalExpert {
             (axis, [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]])
         });
         let [tx, ty] = tilt_error(q, axis, reference);
-        let step = self
-            .plan
-            .iter()
-            .position(|s| !world.predicate_holds(&s.goal));
+        let step = self.plan.iter().position(|s| {
+            !world.predicate_holds(&s.goal)
+                && !s.unless.as_ref().is_some_and(|u| world.predicate_holds(u))
+        });
         let Some(i) = step else {
             self.last = None;
             return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, -1.0], false);
         };
-        let Skill::PickPlace {
-            object,
-            destination,
-            inside,
-        } = &self.plan[i].skill
-        else {
-            self.last = None;
-            return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, -1.0], false);
-        };
-        let Some(pose) = obs.object(object) else {
-            return [0.0; 7];
-        };
         let closing_yaw = closing_axis_yaw(q, self.closing_axis);
-        let closing_dir = [closing_yaw.cos(), closing_yaw.sin()];
+        let hand = HandState {
+            site: obs.grasp_site_position,
+            opening: obs.finger_positions.first().copied().unwrap_or(0.0).abs(),
+            command: obs.gripper_command,
+            settled: obs
+                .joint_velocities
+                .iter()
+                .fold(0.0f32, |m, v| m.max(v.abs()))
+                < 0.05,
+            fingers_moving: world.robot().finger_speed(world.multibody_joints()) > 0.01,
+            closing_yaw,
+            open_opening: world.gripper_opening_at(-1.0),
+        };
+        let skill = self.plan[i].skill.clone();
+        let cmd = match &skill {
+            Skill::PickPlace {
+                object,
+                destination,
+                inside,
+            } => self.pick_place(world, &obs, &hand, object, destination, *inside),
+            Skill::Articulate { target, predicate } => {
+                self.articulate(world, &hand, predicate, target)
+            }
+            Skill::Push { object, region } => self.push(world, &obs, &hand, object, region),
+        };
+        let Some(cmd) = cmd else {
+            self.last = Some((i, Phase::Unsupported));
+            return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, 0.0], false);
+        };
+        self.last = Some((i, cmd.phase));
+        let site = obs.grasp_site_position;
+        let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
+        let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
+        self.finish(
+            [
+                c(cmd.goal[0] - site[0]),
+                c(cmd.goal[1] - site[1]),
+                c(cmd.goal[2] - site[2]),
+                r(tx),
+                r(ty),
+                r(cmd.yaw_error),
+                cmd.gripper,
+            ],
+            cmd.phase != Phase::Unsupported,
+        )
+    }
+
+    fn pick_place(
+        &mut self,
+        world: &World,
+        obs: &Observation,
+        hand: &HandState,
+        object: &str,
+        destination: &Destination,
+        inside: bool,
+    ) -> Option<Command> {
+        let pose = obs.object(object)?;
+        let closing_dir = [hand.closing_yaw.cos(), hand.closing_yaw.sin()];
         let g = &self.geometry[object];
-        let obstacles: Vec<([f32; 3], [f32; 3])> = obs
-            .objects
-            .iter()
-            .filter(|o| &o.name != object)
-            .filter_map(|o| {
-                self.geometry
-                    .get(&o.name)
-                    .map(|g| g.world_bounds(o.position, o.quaternion))
-            })
-            .collect();
-        let hand = pick_place::Hand {
+        let obstacles = self.obstacles(obs, object);
+        let h = pick_place::Hand {
             site: obs.grasp_site_position,
             closing_dir,
-            closing_yaw,
+            closing_yaw: hand.closing_yaw,
             min_grasp_height: self.min_grasp_height,
         };
-        let view = pick_place::view(g, pose.position, pose.quaternion, &hand, &obstacles);
-        let Some(target) = self.place_target(world, &obs, destination, *inside, &view) else {
-            return [0.0; 7];
-        };
+        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles);
+        let target = self.place_target(world, obs, destination, inside, &view)?;
         self.last_target = Some([
             target.xy[0],
             target.xy[1],
@@ -210,27 +237,82 @@ impl GoalExpert {
             target.carry_bottom,
         ]);
         let speed = world.robot().finger_speed(world.multibody_joints());
-        let (phase, goal, gripper) = pick_place::decide(&obs, speed, &view, &target);
-        self.last = Some((i, phase));
-        let drz = match phase {
+        let (phase, goal, gripper) = pick_place::decide(obs, speed, &view, &target);
+        let yaw_error = match phase {
             Phase::Approach | Phase::Descend => view.yaw_error,
             _ => 0.0,
         };
-        let site = obs.grasp_site_position;
-        let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
-        let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
-        self.finish(
-            [
-                c(goal[0] - site[0]),
-                c(goal[1] - site[1]),
-                c(goal[2] - site[2]),
-                r(tx),
-                r(ty),
-                r(drz),
-                gripper,
-            ],
-            true,
-        )
+        Some(Command {
+            phase,
+            goal,
+            gripper,
+            yaw_error,
+        })
+    }
+
+    fn obstacles(&self, obs: &Observation, object: &str) -> Vec<([f32; 3], [f32; 3])> {
+        obs.objects
+            .iter()
+            .filter(|o| o.name != object)
+            .filter_map(|o| {
+                self.geometry
+                    .get(&o.name)
+                    .map(|g| g.world_bounds(o.position, o.quaternion))
+            })
+            .collect()
+    }
+
+    fn articulate(
+        &mut self,
+        world: &World,
+        hand: &HandState,
+        predicate: &str,
+        target: &str,
+    ) -> Option<Command> {
+        let pg = articulate::part_goal(world, predicate, target)?;
+        let view = articulate::part_view(world, &pg.fixture, &pg.joint)?;
+        let opening = pg.open_sign == Some(pg.sign);
+        if pg.slide {
+            let h = articulate::handle(&view, pg.open_sign.unwrap_or(-pg.sign))?;
+            Some(if opening {
+                contact_skills::pull(hand, &h)
+            } else {
+                contact_skills::push_in(hand, &h)
+            })
+        } else {
+            let (_, _, radius, _) = articulate::push_point(&view, pg.sign)?;
+            if opening && radius > articulate::DOOR_RADIUS {
+                return None;
+            }
+            contact_skills::turn(hand, &view, pg.sign)
+        }
+    }
+
+    fn push(
+        &mut self,
+        world: &World,
+        obs: &Observation,
+        hand: &HandState,
+        object: &str,
+        region: &str,
+    ) -> Option<Command> {
+        let pose = obs.object(object)?;
+        let (lo, hi) = self.geometry[object].world_bounds(pose.position, pose.quaternion);
+        let r = world
+            .scene()
+            .spec
+            .regions
+            .iter()
+            .find(|r| r.name == region)?;
+        let target = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
+        self.last_target = Some([target[0], target[1], lo[2], lo[2]]);
+        Some(contact_skills::push_object(
+            hand,
+            lo,
+            hi,
+            target,
+            lo[2] + self.min_grasp_height,
+        ))
     }
 
     fn finish(&mut self, mut a: [f32; 7], noisy: bool) -> [f32; 7] {
@@ -240,92 +322,5 @@ impl GoalExpert {
             }
         }
         a
-    }
-
-    fn place_target(
-        &self,
-        world: &World,
-        obs: &crate::obs::Observation,
-        destination: &Destination,
-        inside: bool,
-        held: &pick_place::ObjectView,
-    ) -> Option<PlaceTarget> {
-        let spec = &world.scene().spec;
-        let table = spec.table.top_height;
-        let height = held.hi[2] - held.lo[2];
-        let (xy, surface, tolerance) = match destination {
-            Destination::Object(name) => {
-                let p = obs.object(name)?;
-                let (lo, hi) = self.geometry[name].world_bounds(p.position, p.quaternion);
-                let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
-                let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1]));
-                let surface = if inside { hi[2] + 0.01 } else { hi[2] };
-                (xy, surface, (0.5 * r).clamp(0.01, 0.02))
-            }
-            Destination::Region(name) => {
-                let r = spec.regions.iter().find(|r| &r.name == name)?;
-                let xy = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
-                let half = 0.5 * (r.rect[2] - r.rect[0]).min(r.rect[3] - r.rect[1]);
-                (
-                    xy,
-                    r.site_z.unwrap_or(table),
-                    (0.5 * half).clamp(0.005, 0.02),
-                )
-            }
-            Destination::Site(name) => {
-                let s = spec.sites.iter().find(|s| &s.name == name)?;
-                let pose = world.site_pose(s)?;
-                let qr = pose.rotation;
-                let q = [qr.x, qr.y, qr.z, qr.w];
-                let t = pose.translation;
-                let h = s.half_size;
-                let corners = (0..8).map(|k| {
-                    let v = [
-                        if k & 1 == 0 { -h[0] } else { h[0] },
-                        if k & 2 == 0 { -h[1] } else { h[1] },
-                        if k & 4 == 0 { -h[2] } else { h[2] },
-                    ];
-                    let r = rotate(q, v);
-                    [r[0] + t.x, r[1] + t.y, r[2] + t.z]
-                });
-                let (lo, hi) = bounds(corners);
-                let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
-                let half = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
-                // A thin site is a surface; a deep one on an object (basket) is dropped
-                // into from above its top; a deep one on a fixture (drawer, microwave) is
-                // entered low.
-                let on_object = spec.objects.iter().any(|o| o.name == s.owner);
-                let surface = if hi[2] - lo[2] < 0.04 || on_object {
-                    hi[2]
-                } else {
-                    lo[2] + 0.02
-                };
-                (xy, surface, (0.5 * half).clamp(0.005, 0.02))
-            }
-            Destination::Fixture(name) => {
-                let f = world.fixtures().iter().find(|f| &f.name == name)?;
-                let (lo, hi) = bounds(
-                    f.colliders
-                        .iter()
-                        .filter_map(|c| world.colliders().get(*c))
-                        .flat_map(|c| {
-                            let a = c.compute_aabb();
-                            [
-                                [a.mins.x, a.mins.y, a.mins.z],
-                                [a.maxs.x, a.maxs.y, a.maxs.z],
-                            ]
-                        }),
-                );
-                ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
-            }
-        };
-        let release_bottom = surface + 0.01;
-        let carry_bottom = (release_bottom + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
-        Some(PlaceTarget {
-            xy,
-            release_bottom,
-            carry_bottom,
-            tolerance,
-        })
     }
 }

@@ -27,6 +27,14 @@ pub enum Phase {
     Release,
     /// Move up and away with the gripper open.
     Retreat,
+    /// Pull a grasped drawer handle.
+    Pull,
+    /// Push a drawer or an object with the closed hand.
+    Push,
+    /// Push a hinge part (knob, door) along its arc.
+    Turn,
+    /// The step needs a skill the expert lacks (pulling a door open): hold still.
+    Unsupported,
 }
 
 /// What the skill needs to know about the destination, in the world at this step.
@@ -53,6 +61,9 @@ pub struct ObjectView {
     pub grasp: [f32; 3],
     /// Desired closing direction yaw error (rad), 0 for round or hollow objects.
     pub yaw_error: f32,
+    /// Horizontal error the open fingers tolerate before one lands on the object (m): the
+    /// open finger reach minus the object's half extent along the closing direction.
+    pub clearance: f32,
 }
 
 const CLEARANCE: f32 = 0.08;
@@ -163,11 +174,22 @@ pub fn view(
         };
         ([c[0], c[1], z], yaw)
     };
+    // Half extent along the closing direction once aligned: across the narrow side for boxes,
+    // the footprint for round objects, the wall for hollow ones.
+    let half = if geometry.hollow {
+        geometry.wall
+    } else {
+        match geometry.narrow_side(quat) {
+            Some((_, w)) => 0.5 * w,
+            None => 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])),
+        }
+    };
     ObjectView {
         lo,
         hi,
         grasp,
         yaw_error,
+        clearance: FINGER_REACH - 0.003 - half,
     }
 }
 
@@ -243,13 +265,21 @@ pub fn decide(
             // With no integral term the soft OSC settles a little short: once the arm has
             // stopped, "close enough" counts.
             let aligned = o.yaw_error.abs() < YAW_ALIGNED || (settled && o.yaw_error.abs() < 0.15);
-            let over = err_xy < XY_DESCEND || (settled && err_xy < XY_SETTLED);
+            // Descend only while a finger cannot land on the object: tight objects (cans
+            // nearly as wide as the open hand) need the site within their clearance.
+            let descend_xy = (o.clearance - 0.002).clamp(0.002, XY_DESCEND);
+            let settled_xy = (o.clearance - 0.001).clamp(0.003, XY_SETTLED);
+            let over = err_xy < descend_xy || (settled && err_xy < settled_xy);
+            // Low beside the object and off by more than the clearance: a finger would push it
+            // (no xy correction works while it touches), so go back up first.
+            let low = site[2] < o.hi[2] + 0.01;
+            let pushing = low && err_xy > (o.clearance + 0.002).max(0.006);
             if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
             {
                 (Phase::Close, o.grasp, 1.0)
             } else if over && aligned {
                 (Phase::Descend, o.grasp, -1.0)
-            } else if err_xy > XY_REAPPROACH || site[2] >= above[2] - 0.01 {
+            } else if err_xy > XY_REAPPROACH || site[2] >= above[2] - 0.01 || pushing {
                 (Phase::Approach, above, -1.0)
             } else {
                 (Phase::Approach, [o.grasp[0], o.grasp[1], site[2]], -1.0)

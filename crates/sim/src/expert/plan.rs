@@ -3,8 +3,12 @@
 //! Order: opening and switching on come first (a drawer must be open before something goes
 //! in, the stove on before the pot goes on it), then the pick-and-place goals in the order the
 //! BDDL file lists them (LIBERO-10's two-object tasks), then closing and switching off (close
-//! after in). The expert executes the first skill whose predicate does not hold yet, so the
-//! plan is re-evaluated from the scene every step and holds no memory.
+//! after in). Putting something into a site that rides on a moving part (a drawer) adds an
+//! implied `open` of that site right before it, active only while the `in` goal does not hold
+//! (so that closing the drawer afterwards does not re-open it). The expert executes the first
+//! active skill whose predicate does not hold yet, so the plan is re-evaluated from the scene
+//! every step and holds no memory. `on(A, region)` goals of instructions that start with
+//! "push" are pushes, not pick-and-place.
 
 use crate::scene::{PredicateSpec, SceneFile};
 
@@ -33,6 +37,13 @@ pub enum Skill {
         /// `In` rather than `On` (drop from above the opening).
         inside: bool,
     },
+    /// Push `object` across the table until its goal holds (`on` a table region).
+    Push {
+        /// Object to push.
+        object: String,
+        /// The region it goes to.
+        region: String,
+    },
     /// Open, close, turn on or turn off an articulated fixture (`predicate` is LIBERO's name).
     Articulate {
         /// Fixture or fixture site named by the goal.
@@ -49,6 +60,8 @@ pub struct PlanStep {
     pub goal: PredicateSpec,
     /// The skill.
     pub skill: Skill,
+    /// The step is skipped while this predicate holds (implied steps: open before in).
+    pub unless: Option<PredicateSpec>,
 }
 
 /// Why no plan exists for a scene.
@@ -90,7 +103,12 @@ pub fn plan(scene: &SceneFile) -> Result<Vec<PlanStep>, PlanError> {
     }
     let mut goals: Vec<&PredicateSpec> = scene.goal.iter().collect();
     goals.sort_by_key(|g| rank(&g.predicate));
-    goals
+    let push = scene
+        .instruction
+        .trim_start()
+        .to_lowercase()
+        .starts_with("push");
+    let steps: Vec<PlanStep> = goals
         .into_iter()
         .map(|g| {
             let arg = |i: usize| g.args.get(i).cloned().unwrap_or_default();
@@ -118,10 +136,15 @@ pub fn plan(scene: &SceneFile) -> Result<Vec<PlanStep>, PlanError> {
                             name: d,
                         });
                     };
-                    Skill::PickPlace {
-                        object,
-                        destination,
-                        inside: g.predicate == "in",
+                    match destination {
+                        Destination::Region(region) if push && g.predicate == "on" => {
+                            Skill::Push { object, region }
+                        }
+                        destination => Skill::PickPlace {
+                            object,
+                            destination,
+                            inside: g.predicate == "in",
+                        },
                     }
                 }
                 "open" | "close" | "turn_on" | "turn_off" => Skill::Articulate {
@@ -138,7 +161,40 @@ pub fn plan(scene: &SceneFile) -> Result<Vec<PlanStep>, PlanError> {
             Ok(PlanStep {
                 goal: g.clone(),
                 skill,
+                unless: None,
             })
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    // Implied opening before putting something into a site on a moving part.
+    let mut out = Vec::with_capacity(steps.len() + 1);
+    for s in steps {
+        if let Skill::PickPlace {
+            destination: Destination::Site(site),
+            inside: true,
+            ..
+        } = &s.skill
+            && scene
+                .sites
+                .iter()
+                .any(|x| &x.name == site && x.part.is_some())
+            && !scene
+                .goal
+                .iter()
+                .any(|g| g.predicate == "open" && g.args.first() == Some(site))
+        {
+            out.push(PlanStep {
+                goal: PredicateSpec {
+                    predicate: "open".into(),
+                    args: vec![site.clone()],
+                },
+                skill: Skill::Articulate {
+                    target: site.clone(),
+                    predicate: "open".into(),
+                },
+                unless: Some(s.goal.clone()),
+            });
+        }
+        out.push(s);
+    }
+    Ok(out)
 }

@@ -295,6 +295,10 @@ impl World {
     pub fn gripper_command(&self) -> f32 {
         self.gripper.command()
     }
+    /// Leader finger target (m) at gripper command `c` (-1 open, +1 closed).
+    pub fn gripper_opening_at(&self, c: f32) -> f32 {
+        self.gripper.target_at(c)
+    }
 
     pub(crate) fn dynamics(&self) -> crate::robot::ArmDynamics {
         self.robot.dynamics(

@@ -1,0 +1,267 @@
+//! The hand motions of the skills that move things by contact rather than by carrying them:
+//! pulling a drawer by its handle, pushing a drawer in, turning a hinge part (knob, door) by
+//! pushing it along its arc, and pushing an object across the table. Each is a pure function
+//! of the hand and the part / object at this step (phases derived, never remembered).
+
+use super::articulate::{Handle, PartView, push_point};
+use super::pick_place::Phase;
+
+/// The hand at this step.
+#[derive(Debug, Clone, Copy)]
+pub struct HandState {
+    /// Grasp-site position (world).
+    pub site: [f32; 3],
+    /// Leader finger opening (m).
+    pub opening: f32,
+    /// Internal gripper command.
+    pub command: f32,
+    /// The arm has (nearly) stopped.
+    pub settled: bool,
+    /// The fingers are still moving.
+    pub fingers_moving: bool,
+    /// Yaw of the closing axis (rad).
+    pub closing_yaw: f32,
+    /// Finger opening (m, per finger) at command -1.
+    pub open_opening: f32,
+}
+
+/// What the hand does this step.
+#[derive(Debug, Clone, Copy)]
+pub struct Command {
+    /// Derived phase (reporting).
+    pub phase: Phase,
+    /// Site goal (world).
+    pub goal: [f32; 3],
+    /// Gripper action.
+    pub gripper: f32,
+    /// Yaw error of the closing axis to correct (rad).
+    pub yaw_error: f32,
+}
+
+fn xy(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn along(a: [f32; 3], b: [f32; 3], d: [f32; 2]) -> f32 {
+    (a[0] - b[0]) * d[0] + (a[1] - b[1]) * d[1]
+}
+
+/// Yaw error that turns the closing axis across `d` (the fingers side by side, a flat pusher
+/// face towards `d`, the palm's narrow side along it).
+fn across(hand: &HandState, d: [f32; 2]) -> f32 {
+    crate::scripted::wrap((-d[0]).atan2(d[1]) - hand.closing_yaw, std::f32::consts::PI)
+}
+
+/// Goes to `low` from above: up to `clear_z` when off its vertical line, across at that height,
+/// then down. Returns the goal and whether the hand is on the line (low enough to work).
+fn approach(site: [f32; 3], low: [f32; 3], clear_z: f32, line: f32) -> [f32; 3] {
+    let e = xy(site, low);
+    let high = site[2] >= clear_z - 0.015;
+    if e < line || (!high && e < 2.5 * line) {
+        // On (or near) the line: correct horizontally, go down.
+        let z = if e < line { low[2] } else { site[2] };
+        [low[0], low[1], z]
+    } else if high {
+        [low[0], low[1], clear_z]
+    } else {
+        [site[0], site[1], clear_z]
+    }
+}
+
+/// The gripper action that brings the command to the reachable value nearest `target`
+/// (the command moves 0.25 per control step), and whether it is there.
+fn preshape(command: f32, target: f32) -> (f32, bool) {
+    if command < target - 0.13 {
+        (1.0, false)
+    } else if command > target + 0.13 {
+        (-1.0, false)
+    } else {
+        (0.0, true)
+    }
+}
+
+/// Pulls a drawer out by its handle (`pull` = the unit horizontal direction the handle moves).
+pub fn pull(hand: &HandState, h: &Handle) -> Command {
+    let site = hand.site;
+    let out = h.out;
+    // Grasp at the handle's centre, the site 3 mm below the handle's top: the pads (16 mm,
+    // centred 3.6 mm below the Panda's site) cover the bar and the palm stays as high as it
+    // can (a cabinet top overhangs the top drawer's handle).
+    let gp = [h.centre[0], h.centre[1], h.top - 0.003];
+    let yaw_error = crate::scripted::wrap(
+        out[1].atan2(out[0]) - hand.closing_yaw,
+        std::f32::consts::PI,
+    );
+    // Smallest reachable opening (command -1 + 0.25 k) that clears the handle by 2 mm: the
+    // inner finger goes down between the handle and the drawer front.
+    let need = 0.5 * h.depth + 0.002;
+    let k = ((1.0 - need / hand.open_opening) * 8.0)
+        .floor()
+        .clamp(0.0, 8.0);
+    let c_target = -1.0 + 0.25 * k;
+    let to_gp = dist(site, gp);
+    let closed = hand.command >= 0.999;
+    let holding = closed && !hand.fingers_moving && hand.opening > 0.002 && to_gp < 0.03;
+    if holding {
+        let goal = [site[0] + 0.06 * out[0], site[1] + 0.06 * out[1], gp[2]];
+        return Command {
+            phase: Phase::Pull,
+            goal,
+            gripper: 1.0,
+            yaw_error,
+        };
+    }
+    let closing = hand.command > c_target + 0.13;
+    let at = to_gp < 0.005 || (hand.settled && to_gp < 0.012 && xy(site, gp) < 0.006);
+    if (closing && to_gp < 0.02) || at {
+        return Command {
+            phase: Phase::Close,
+            goal: gp,
+            gripper: 1.0,
+            yaw_error,
+        };
+    }
+    let (g, shaped) = preshape(hand.command, c_target);
+    let aligned = yaw_error.abs() < 0.05 || (hand.settled && yaw_error.abs() < 0.1);
+    let clear_z = h.top + 0.06;
+    let mut goal = approach(site, gp, clear_z, 0.005);
+    if !(shaped && aligned) && goal[2] < site[2] {
+        // Not ready to go down: hold the height.
+        goal[2] = site[2];
+    }
+    Command {
+        phase: if goal[2] < site[2] - 0.005 {
+            Phase::Descend
+        } else {
+            Phase::Approach
+        },
+        goal,
+        gripper: g,
+        yaw_error,
+    }
+}
+
+/// Pushes a drawer in by its handle with the closed hand.
+pub fn push_in(hand: &HandState, h: &Handle) -> Command {
+    let site = hand.site;
+    let out = h.out;
+    let lat = [-out[1], out[0]];
+    let off = 0.5 * h.depth + 0.022;
+    let pp = [
+        h.centre[0] + off * out[0],
+        h.centre[1] + off * out[1],
+        h.centre[2],
+    ];
+    let a = along(site, h.centre, out);
+    let l = along(site, pp, lat);
+    let in_line = a > 0.0 && a < off + 0.04 && l.abs() < 0.015 && (site[2] - pp[2]).abs() < 0.015;
+    if in_line {
+        let goal = [
+            site[0] - 0.05 * out[0] - l * lat[0],
+            site[1] - 0.05 * out[1] - l * lat[1],
+            pp[2],
+        ];
+        return Command {
+            phase: Phase::Push,
+            goal,
+            gripper: 1.0,
+            yaw_error: across(hand, out),
+        };
+    }
+    let goal = approach(site, pp, h.top + 0.08, 0.01);
+    Command {
+        phase: Phase::Approach,
+        goal,
+        gripper: 1.0,
+        yaw_error: across(hand, out),
+    }
+}
+
+/// Turns a hinge part (`sign` = +1 / -1 in its joint coordinate) by pushing its outermost
+/// point along the arc with the closed hand.
+pub fn turn(hand: &HandState, view: &PartView, sign: f32) -> Option<Command> {
+    let site = hand.site;
+    let (p, t, _r, half) = push_point(view, sign)?;
+    let n = [-t[1], t[0]];
+    let off = half + 0.016;
+    let pp = [p[0] - off * t[0], p[1] - off * t[1], p[2]];
+    let a = along(site, p, t);
+    let l = along(site, pp, n);
+    let in_line = a < -(half - 0.004)
+        && a > -(off + 0.03)
+        && l.abs() < 0.012
+        && (site[2] - p[2]).abs() < 0.015;
+    if in_line {
+        return Some(Command {
+            phase: Phase::Turn,
+            goal: [
+                site[0] + 0.04 * t[0] - l * n[0],
+                site[1] + 0.04 * t[1] - l * n[1],
+                p[2],
+            ],
+            gripper: 1.0,
+            yaw_error: across(hand, t),
+        });
+    }
+    let top = view
+        .boxes
+        .iter()
+        .map(|b| b.1[2])
+        .fold(f32::NEG_INFINITY, f32::max);
+    Some(Command {
+        phase: Phase::Approach,
+        goal: approach(site, pp, top + 0.06, 0.008),
+        gripper: 1.0,
+        yaw_error: across(hand, t),
+    })
+}
+
+/// Pushes an object (world bounds `lo`, `hi`) until its footprint centre is at `target`,
+/// with the closed hand low behind it; `low_z` is the site height that keeps the finger tips
+/// off the table.
+pub fn push_object(
+    hand: &HandState,
+    lo: [f32; 3],
+    hi: [f32; 3],
+    target: [f32; 2],
+    low_z: f32,
+) -> Command {
+    let site = hand.site;
+    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]];
+    let d = [target[0] - c[0], target[1] - c[1]];
+    let len = d[0].hypot(d[1]).max(1e-6);
+    let u = [d[0] / len, d[1] / len];
+    let n = [-u[1], u[0]];
+    // Half extent of the footprint along u (exact for discs, between for boxes).
+    let r = 0.5 * ((hi[0] - lo[0]) * u[0]).hypot((hi[1] - lo[1]) * u[1]);
+    let z = low_z.max(lo[2] + 0.005);
+    let off = r + 0.014;
+    let pp = [c[0] - off * u[0], c[1] - off * u[1], z];
+    let a = along(site, c, u);
+    let l = along(site, c, n);
+    let in_line =
+        a < -(r - 0.01) && a > -(off + 0.04) && l.abs() < 0.015 && (site[2] - z).abs() < 0.015;
+    if in_line {
+        let step = (len + 0.01).min(0.04);
+        return Command {
+            phase: Phase::Push,
+            goal: [
+                site[0] + step * u[0] - l * n[0],
+                site[1] + step * u[1] - l * n[1],
+                z,
+            ],
+            gripper: 1.0,
+            yaw_error: across(hand, u),
+        };
+    }
+    Command {
+        phase: Phase::Approach,
+        goal: approach(site, pp, hi[2] + 0.06, 0.01),
+        gripper: 1.0,
+        yaw_error: across(hand, u),
+    }
+}

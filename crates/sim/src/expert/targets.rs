@@ -1,0 +1,98 @@
+//! Where a pick-and-place skill puts its object: the footprint centre, the release and carry
+//! heights and the horizontal tolerance, from the destination's geometry at this step.
+
+use super::GoalExpert;
+use super::geometry::{bounds, rotate};
+use super::pick_place::{ObjectView, PlaceTarget};
+use super::plan::Destination;
+use crate::obs::Observation;
+use crate::world::World;
+
+impl GoalExpert {
+    pub(super) fn place_target(
+        &self,
+        world: &World,
+        obs: &Observation,
+        destination: &Destination,
+        inside: bool,
+        held: &ObjectView,
+    ) -> Option<PlaceTarget> {
+        let spec = &world.scene().spec;
+        let table = spec.table.top_height;
+        let height = held.hi[2] - held.lo[2];
+        let (xy, surface, tolerance) = match destination {
+            Destination::Object(name) => {
+                let p = obs.object(name)?;
+                let (lo, hi) = self.geometry[name].world_bounds(p.position, p.quaternion);
+                let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+                let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1]));
+                let surface = if inside { hi[2] + 0.01 } else { hi[2] };
+                (xy, surface, (0.5 * r).clamp(0.01, 0.02))
+            }
+            Destination::Region(name) => {
+                let r = spec.regions.iter().find(|r| &r.name == name)?;
+                let xy = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
+                let half = 0.5 * (r.rect[2] - r.rect[0]).min(r.rect[3] - r.rect[1]);
+                (
+                    xy,
+                    r.site_z.unwrap_or(table),
+                    (0.5 * half).clamp(0.005, 0.02),
+                )
+            }
+            Destination::Site(name) => {
+                let s = spec.sites.iter().find(|s| &s.name == name)?;
+                let pose = world.site_pose(s)?;
+                let qr = pose.rotation;
+                let q = [qr.x, qr.y, qr.z, qr.w];
+                let t = pose.translation;
+                let h = s.half_size;
+                let corners = (0..8).map(|k| {
+                    let v = [
+                        if k & 1 == 0 { -h[0] } else { h[0] },
+                        if k & 2 == 0 { -h[1] } else { h[1] },
+                        if k & 4 == 0 { -h[2] } else { h[2] },
+                    ];
+                    let r = rotate(q, v);
+                    [r[0] + t.x, r[1] + t.y, r[2] + t.z]
+                });
+                let (lo, hi) = bounds(corners);
+                let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+                let half = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
+                // A thin site is a surface; a deep one on an object (basket) is dropped
+                // into from above its top; a deep one on a fixture (drawer, microwave) is
+                // entered low.
+                let on_object = spec.objects.iter().any(|o| o.name == s.owner);
+                let surface = if hi[2] - lo[2] < 0.04 || on_object {
+                    hi[2]
+                } else {
+                    lo[2] + 0.02
+                };
+                (xy, surface, (0.5 * half).clamp(0.005, 0.02))
+            }
+            Destination::Fixture(name) => {
+                let f = world.fixtures().iter().find(|f| &f.name == name)?;
+                let (lo, hi) = bounds(
+                    f.colliders
+                        .iter()
+                        .filter_map(|c| world.colliders().get(*c))
+                        .flat_map(|c| {
+                            let a = c.compute_aabb();
+                            [
+                                [a.mins.x, a.mins.y, a.mins.z],
+                                [a.maxs.x, a.maxs.y, a.maxs.z],
+                            ]
+                        }),
+                );
+                ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
+            }
+        };
+        let release_bottom = surface + 0.01;
+        let carry_bottom = (release_bottom + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
+        Some(PlaceTarget {
+            xy,
+            release_bottom,
+            carry_bottom,
+            tolerance,
+        })
+    }
+}
