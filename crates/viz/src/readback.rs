@@ -85,7 +85,7 @@ pub fn read_rrd(path: &Path) -> Result<RrdSummary, VizError> {
             for (name, _) in chunk.timelines() {
                 *e.rows.entry(name.to_string()).or_default() += chunk.num_rows();
             }
-            if let Some(steps) = chunk.timelines().get(&rerun::TimelineName::new("step")) {
+            if let Some(steps) = chunk.timelines().get(&rerun::TimelineName::from_static_str("step")) {
                 let times = steps.times_raw().to_vec();
                 for (t, v) in times.iter().zip(chunk.iter_slices::<f64>(scalar_component)) {
                     e.scalars.insert(*t, v.to_vec());

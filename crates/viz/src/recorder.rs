@@ -205,7 +205,7 @@ const ACTION_NAMES: [&str; 7] = ["dx", "dy", "dz", "drx", "dry", "drz", "gripper
 impl Recorder {
     /// Opens the sink, sends the Fig. 3 blueprint and the static styling.
     pub fn new(opts: &RecordingOptions, sink: &Sink) -> Result<Self, VizError> {
-        let builder = RecordingStreamBuilder::new(opts.application_id.as_str())
+        let builder = RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(opts.application_id.clone()))
             .recording_name(opts.recording_name.clone())
             .send_properties(false)
             .with_blueprint(crate::blueprint::fig3_blueprint(opts));
