@@ -85,6 +85,8 @@ pub struct ObjectGeometry {
     pub hollow: bool,
     /// Wall thickness estimate for hollow objects (m).
     pub wall: f32,
+    /// A ball: grasped at its equator, where it is widest.
+    pub ball: bool,
 }
 
 impl ObjectGeometry {
@@ -123,6 +125,7 @@ impl ObjectGeometry {
                     points: ring_points(*radius, *height),
                     hollow: true,
                     wall: *wall,
+                    ball: false,
                 };
             }
         };
@@ -144,10 +147,12 @@ impl ObjectGeometry {
                 && ghi[1] > cy - r_probe
         });
         let hollow = geoms.len() > 3 && !covers_centre && height < 2.0 * half_w;
+        let ball = geoms.len() == 1 && geoms[0].kind == GeomKind::Sphere;
         Self {
             points,
             hollow,
             wall: 0.008,
+            ball,
         }
     }
 

@@ -227,6 +227,7 @@ impl GoalExpert {
             closing_dir,
             closing_yaw: hand.closing_yaw,
             min_grasp_height: self.min_grasp_height,
+            reach: hand.open_opening,
         };
         let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles);
         let target = self.place_target(world, obs, destination, inside, &view)?;

@@ -64,6 +64,8 @@ pub struct ObjectView {
     /// Horizontal error the open fingers tolerate before one lands on the object (m): the
     /// open finger reach minus the object's half extent along the closing direction.
     pub clearance: f32,
+    /// A ball (it rolls: released only once it touches down).
+    pub ball: bool,
 }
 
 const CLEARANCE: f32 = 0.08;
@@ -101,6 +103,8 @@ pub struct Hand {
     pub closing_yaw: f32,
     /// Lowest grasp-site height above an object's bottom (m).
     pub min_grasp_height: f32,
+    /// How far an open finger is from the site along the closing axis (m).
+    pub reach: f32,
 }
 
 /// How far an open finger reaches from the grasp site along the closing axis (m).
@@ -122,6 +126,7 @@ pub fn view(
         closing_dir,
         closing_yaw,
         min_grasp_height,
+        reach,
     } = *hand;
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
@@ -164,7 +169,11 @@ pub fn view(
             0.0,
         )
     } else {
-        let depth = (0.5 * height).min(0.02);
+        let depth = if geometry.ball {
+            0.5 * height
+        } else {
+            (0.5 * height).min(0.02)
+        };
         let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
         let yaw = match geometry.narrow_side(quat) {
             Some((d, _)) => {
@@ -189,7 +198,8 @@ pub fn view(
         hi,
         grasp,
         yaw_error,
-        clearance: FINGER_REACH - 0.003 - half,
+        clearance: reach - 0.003 - half,
+        ball: geometry.ball,
     }
 }
 
@@ -231,7 +241,12 @@ pub fn decide(
         let carry = shift(t.carry_bottom);
         let low = o.lo[2] < t.carry_bottom - 0.02;
         let above = o.lo[2] - t.release_bottom;
-        if off_xy < t.tolerance && (above < 0.01 || (settled && above < 0.03)) {
+        let down = if o.ball {
+            above < 0.004
+        } else {
+            above < 0.01 || (settled && above < 0.03)
+        };
+        if off_xy < t.tolerance && down {
             (Phase::Release, site, -1.0)
         } else if off_xy < 0.01 || (off_xy < 0.03 && low) {
             (Phase::Lower, shift(t.release_bottom), 1.0)

@@ -27,7 +27,14 @@ impl GoalExpert {
                 let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
                 let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1]));
                 let surface = if inside { hi[2] + 0.01 } else { hi[2] };
-                (xy, surface, (0.5 * r).clamp(0.01, 0.02))
+                // On: LIBERO's check is 3 cm between origins, and a released bowl or ball
+                // still slides or rolls a little; release within 1.2 cm.
+                let tol = if inside { 0.5 * r } else { 0.25 * r };
+                (
+                    xy,
+                    surface,
+                    tol.clamp(0.006, if inside { 0.02 } else { 0.012 }),
+                )
             }
             Destination::Region(name) => {
                 let r = spec.regions.iter().find(|r| &r.name == name)?;
@@ -86,7 +93,8 @@ impl GoalExpert {
                 ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
             }
         };
-        let release_bottom = surface + 0.01;
+        // Balls roll off when dropped: lowered until they touch.
+        let release_bottom = surface + if held.ball { 0.0 } else { 0.01 };
         let carry_bottom = (release_bottom + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
         Some(PlaceTarget {
             xy,
