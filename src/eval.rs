@@ -119,6 +119,32 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// Why a failed episode of the expert missed, from its last phase and diagnostics (a coarse
+/// label for the tables; `None` for successes and for policies).
+pub fn failure_reason(r: &Value) -> Option<&'static str> {
+    if r["success"].as_bool().unwrap_or(false) {
+        return None;
+    }
+    let last = r["expert_last"].as_str()?;
+    let d = &r["diagnostics"];
+    let phase = last.rsplit(' ').next().unwrap_or("");
+    let lift = d["max_lift"].as_f64().unwrap_or(0.0);
+    let closed = !d["first_close_step"].is_null();
+    let blocked = d["blocked_descent_steps"].as_u64().unwrap_or(0);
+    Some(match phase {
+        "Unsupported" => "no skill for the step",
+        "Pull" => "pulling the drawer, not open in time",
+        "Push" => "pushing, not there in time",
+        "Turn" => "turning, not there in time",
+        "Retreat" | "Release" => "released off the target (slid or rolled)",
+        "Carry" | "Lower" | "Lift" => "holding it, not placed in time",
+        _ if blocked > 50 => "hand blocked on the way down (collision)",
+        _ if !closed => "never got to close on the object",
+        _ if lift < 0.03 => "grasp failed (not lifted)",
+        _ => "lost the object, re-grasping",
+    })
+}
+
 /// Summary of records: per task, the success rate per seed, its mean and (population) std
 /// over seeds, episodes and mean steps; per suite the mean over tasks of each seed's rate.
 /// `missing` lists tasks that were not run and why.
@@ -135,6 +161,12 @@ pub fn summarize(records: &[Value], missing: &BTreeMap<usize, (String, String)>)
         s.0 += r["success"].as_bool().unwrap_or(false) as u32;
         s.1 += 1;
         s.2 += r["steps"].as_u64().unwrap_or(0);
+    }
+    let mut why: BTreeMap<usize, BTreeMap<&'static str, u32>> = BTreeMap::new();
+    for r in records {
+        if let (Some((task, _, _)), Some(w)) = (key_of(r), failure_reason(r)) {
+            *why.entry(task).or_default().entry(w).or_default() += 1;
+        }
     }
     let mut tasks = Vec::new();
     let mut suite_seed: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
@@ -158,6 +190,11 @@ pub fn summarize(records: &[Value], missing: &BTreeMap<usize, (String, String)>)
             "successes": successes, "success_mean": m, "success_std": sd,
             "per_seed": seeds.iter().map(|(k, s)| json!({"seed": k, "successes": s.0, "episodes": s.1})).collect::<Vec<_>>(),
             "mean_steps": steps as f64 / episodes.max(1) as f64,
+            "misses": why.get(task).map(|m| {
+                let mut v: Vec<(&str, u32)> = m.iter().map(|(k, n)| (*k, *n)).collect();
+                v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+                v.iter().map(|(k, n)| json!({"reason": k, "episodes": n})).collect::<Vec<_>>()
+            }).unwrap_or_default(),
         }));
     }
     let seed_means: Vec<f64> = suite_seed
@@ -177,7 +214,7 @@ pub fn summarize(records: &[Value], missing: &BTreeMap<usize, (String, String)>)
 /// The summary as a Markdown table.
 pub fn markdown(title: &str, summary: &Value) -> String {
     let mut s = format!(
-        "# {title}\n\n| task | instruction | episodes | success (mean ± std over seeds) | mean steps |\n|---:|---|---:|---:|---:|\n"
+        "# {title}\n\n| task | instruction | episodes | success (mean ± std over seeds) | mean steps | misses (why) |\n|---:|---|---:|---:|---:|---|\n"
     );
     let pct = |v: &Value| v.as_f64().map(|x| 100.0 * x).unwrap_or(f64::NAN);
     let mut rows: Vec<(u64, String)> = Vec::new();
@@ -185,7 +222,7 @@ pub fn markdown(title: &str, summary: &Value) -> String {
         rows.push((
             t["task"].as_u64().unwrap_or(0),
             format!(
-                "| {} | {} | {} | {:.1} ± {:.1} % ({}/{}) | {:.0} |\n",
+                "| {} | {} | {} | {:.1} ± {:.1} % ({}/{}) | {:.0} | {} |\n",
                 t["task"],
                 t["instruction"].as_str().unwrap_or(""),
                 t["episodes"],
@@ -193,7 +230,14 @@ pub fn markdown(title: &str, summary: &Value) -> String {
                 pct(&t["success_std"]),
                 t["successes"],
                 t["episodes"],
-                t["mean_steps"].as_f64().unwrap_or(f64::NAN)
+                t["mean_steps"].as_f64().unwrap_or(f64::NAN),
+                t["misses"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|m| format!("{} × {}", m["episodes"], m["reason"].as_str().unwrap_or("")))
+                    .collect::<Vec<_>>()
+                    .join("; ")
             ),
         ));
     }
@@ -201,7 +245,7 @@ pub fn markdown(title: &str, summary: &Value) -> String {
         rows.push((
             t["task"].as_u64().unwrap_or(0),
             format!(
-                "| {} | {} | 0 | not run: {} | |\n",
+                "| {} | {} | 0 | not run: {} | | |\n",
                 t["task"],
                 t["instruction"].as_str().unwrap_or(""),
                 t["reason"].as_str().unwrap_or("")
@@ -265,5 +309,30 @@ mod tests {
         assert!((s["tasks"][0]["success_std"].as_f64().unwrap() - 0.25).abs() < 1e-12);
         let md = markdown("t", &s);
         assert!(md.contains("75.0 ± 25.0 % (3/4)"), "{md}");
+    }
+
+    #[test]
+    fn misses_are_labelled_from_the_last_phase_and_diagnostics() {
+        let r = |ok: bool, last: &str, d: Value| json!({"task": 0, "init_state": 0, "seed": 0, "success": ok, "steps": 9, "expert_last": last, "diagnostics": d});
+        let none = json!({"max_lift": 0.0, "first_close_step": null, "blocked_descent_steps": 0});
+        assert_eq!(
+            failure_reason(&r(true, "step 0 Retreat", none.clone())),
+            None
+        );
+        assert_eq!(
+            failure_reason(&r(false, "step 0 Retreat", none.clone())),
+            Some("released off the target (slid or rolled)")
+        );
+        let blocked =
+            json!({"max_lift": 0.0, "first_close_step": null, "blocked_descent_steps": 80});
+        assert_eq!(
+            failure_reason(&r(false, "step 1 Descend", blocked.clone())),
+            Some("hand blocked on the way down (collision)")
+        );
+        // Policies have no expert phase: no label.
+        assert_eq!(failure_reason(&json!({"success": false})), None);
+        let s = summarize(&[r(false, "step 1 Descend", blocked)], &BTreeMap::new());
+        assert_eq!(s["tasks"][0]["misses"][0]["episodes"], 1);
+        assert!(markdown("t", &s).contains("1 × hand blocked"));
     }
 }

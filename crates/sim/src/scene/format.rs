@@ -193,10 +193,18 @@ pub struct ObjectSpec {
     /// Spawn orientation (w, x, y, z).
     #[serde(default)]
     pub spawn_quat: Option<[f32; 4]>,
+    /// Angular velocity damping (1/s). Default 0.05. Rapier has no rolling resistance, so a
+    /// ball rolls until it hits something; more damping stands in for it.
+    #[serde(default = "default_angular_damping")]
+    pub angular_damping: f32,
 }
 
 fn default_object_friction() -> f32 {
     0.95
+}
+
+fn default_angular_damping() -> f32 {
+    0.05
 }
 
 /// Kind of a fixture.

@@ -56,6 +56,11 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
         )?;
         positive(&format!("objects[{i}].mass"), &[o.mass], sec)?;
         positive(&format!("objects[{i}].friction"), &[o.friction], sec)?;
+        positive(
+            &format!("objects[{i}].angular_damping"),
+            &[o.angular_damping],
+            sec,
+        )?;
         finite(&format!("objects[{i}].color"), &o.color, sec)?;
         if matches!(o.shape, ShapeSpec::Compound {}) == o.geoms.is_empty() {
             return Err(issue(

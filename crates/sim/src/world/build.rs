@@ -72,7 +72,7 @@ pub(crate) fn object(world: &mut PhysicsWorld, spec: &ObjectSpec, pose: Pose) ->
         RigidBodyBuilder::dynamic()
             .pose(pose)
             .linear_damping(0.0)
-            .angular_damping(0.05)
+            .angular_damping(spec.angular_damping)
             .ccd_enabled(false),
     );
     let colliders = attach_parts(

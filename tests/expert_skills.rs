@@ -1,0 +1,95 @@
+//! The goal-driven expert's contact skills and the Piper tasks, each from a fixed initial
+//! state with LIBERO's protocol (10 wait steps, then the suite's step limit): turning the
+//! stove's knob on (LIBERO-goal 7), removing the cuboid from the blue plate (Piper), and the
+//! shipped Piper initial states, and LIBERO-10 task 2 (knob on, then the moka pot). All run in
+//! about a second in release.
+
+use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS, step_limit};
+use phaselora::libero_scenes::scene_path;
+use phaselora_gym::{Env, Info, InfoValue};
+use phaselora_sim::expert::{GoalExpert, Phase};
+use phaselora_sim::{Scene, TabletopEnv};
+use std::path::Path;
+use std::sync::Arc;
+
+fn scene(root: &str, suite: &str, id: usize) -> Arc<Scene> {
+    let path = scene_path(Path::new(root), suite, id).unwrap();
+    Arc::new(Scene::load(&path).unwrap())
+}
+
+/// Runs the expert from init state `k`; returns (success, steps, phases seen).
+fn episode(s: Arc<Scene>, k: i64, limit: u32) -> (bool, u32, Vec<Phase>) {
+    let mut env = TabletopEnv::new(s.clone()).unwrap();
+    let mut opts = Info::new();
+    opts.insert("init_state".into(), InfoValue::Int(k));
+    env.reset(Some(0), Some(&opts)).unwrap();
+    for _ in 0..WAIT_STEPS {
+        env.step(&DUMMY_ACTION).unwrap();
+    }
+    let mut expert = GoalExpert::for_scene(&s.spec).unwrap();
+    let mut phases = Vec::new();
+    for t in 0..limit {
+        let a = expert.act(env.world().unwrap());
+        if let Some((_, p)) = expert.last()
+            && phases.last() != Some(&p)
+        {
+            phases.push(p);
+        }
+        if env.step(&a).unwrap().terminated {
+            return (true, t + 1, phases);
+        }
+    }
+    (false, limit, phases)
+}
+
+#[test]
+fn turns_the_stove_on_by_pushing_its_knob() {
+    let s = scene("scenes/libero", "libero_goal", 7);
+    let (ok, steps, phases) = episode(s, 0, step_limit("libero_goal").unwrap());
+    assert!(ok, "not on after {steps} steps; phases {phases:?}");
+    assert!(phases.contains(&Phase::Turn), "{phases:?}");
+}
+
+#[test]
+fn removes_the_cuboid_from_the_blue_plate_on_the_piper() {
+    let s = scene("scenes", "piper_real", 2);
+    let (ok, steps, phases) = episode(s, 0, step_limit("piper_real").unwrap());
+    assert!(ok, "not removed after {steps} steps; phases {phases:?}");
+}
+
+#[test]
+fn every_piper_task_ships_50_initial_states_that_load() {
+    for id in 0..4 {
+        let s = scene("scenes", "piper_real", id);
+        let mut env = TabletopEnv::new(s.clone()).unwrap();
+        let states = env.init_states().unwrap();
+        assert_eq!(states.init_states.len(), 50, "task {id}");
+        // State 49 puts every object where the file says.
+        let mut opts = Info::new();
+        opts.insert("init_state".into(), InfoValue::Int(49));
+        let (obs, _) = env.reset(Some(7), Some(&opts)).unwrap();
+        for o in &obs.objects {
+            let want = states.init_states[49].objects[&o.name].pos;
+            let d = (0..3)
+                .map(|i| (o.position[i] as f64 - want[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                d < 0.01,
+                "task {id} {}: {d} m from the shipped state",
+                o.name
+            );
+        }
+        assert!(!states.init_states[49].success, "task {id} starts solved");
+    }
+}
+
+#[test]
+fn turns_the_stove_on_then_puts_the_moka_pot_on_it() {
+    let s = scene("scenes/libero", "libero_10", 2);
+    let (ok, steps, phases) = episode(s, 0, step_limit("libero_10").unwrap());
+    assert!(ok, "not done after {steps} steps; phases {phases:?}");
+    let turn = phases.iter().position(|p| *p == Phase::Turn).expect("turn");
+    let lift = phases.iter().position(|p| *p == Phase::Lift).expect("lift");
+    assert!(turn < lift, "the stove goes on before the pot: {phases:?}");
+}
