@@ -82,10 +82,13 @@ pub fn read_rrd(path: &Path) -> Result<RrdSummary, VizError> {
                 e.static_rows += chunk.num_rows();
                 continue;
             }
-            for (name, _) in chunk.timelines() {
+            for name in chunk.timelines().keys() {
                 *e.rows.entry(name.to_string()).or_default() += chunk.num_rows();
             }
-            if let Some(steps) = chunk.timelines().get(&rerun::TimelineName::from_static_str("step")) {
+            if let Some(steps) = chunk
+                .timelines()
+                .get(&rerun::TimelineName::from_static_str("step"))
+            {
                 let times = steps.times_raw().to_vec();
                 for (t, v) in times.iter().zip(chunk.iter_slices::<f64>(scalar_component)) {
                     e.scalars.insert(*t, v.to_vec());
