@@ -8,8 +8,10 @@ use std::process::Command;
 fn collect(out: &std::path::Path, per_task: &str) {
     let st = Command::new(env!("CARGO_BIN_EXE_collect"))
         .args([
+            // LIBERO-Spatial task 0 (`--tasks 1`: the first task), which the expert solves
+            // 9/10 from the fixed states.
             "--suite",
-            "libero_object",
+            "libero_spatial",
             "--tasks",
             "1",
             "--max-attempts",
