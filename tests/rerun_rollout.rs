@@ -137,12 +137,9 @@ fn an_error_after_the_recording_opened_still_finalises_it() {
     std::fs::remove_dir_all(&d).ok();
 }
 
-/// A PhaseLoRA policy (the committed fine-tune of runs/update_direction): every policy part is
-/// in the recording and equals the records: P̂ per query, d_t per adapted layer and its median
-/// from the second query on, the heatmap, camera images at every step.
-#[test]
-fn phaselora_rollout_recording_matches_its_records() {
-    let d = out_dir("phaselora");
+/// Runs one seed-100 episode of `scenes/libero_spatial_0.toml` with `policy`, writing
+/// `d/out.rrd` and `d/out.jsonl`; returns their paths.
+fn record_policy(d: &std::path::Path, policy: &str) -> (std::path::PathBuf, std::path::PathBuf) {
     let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
     let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
         .current_dir(repo(""))
@@ -154,7 +151,7 @@ fn phaselora_rollout_recording_matches_its_records() {
             "--seed",
             "100",
             "--policy",
-            "runs/update_direction/ft_PhaseLoRA/checkpoint",
+            policy,
         ])
         .arg("--rerun")
         .arg(&rrd)
@@ -163,7 +160,17 @@ fn phaselora_rollout_recording_matches_its_records() {
         .stdout(std::process::Stdio::null())
         .status()
         .unwrap();
-    assert!(status.success());
+    assert!(status.success(), "rollout with {policy}");
+    (rrd, jsonl)
+}
+
+/// A PhaseLoRA policy (the committed fine-tune of runs/update_direction): every policy part is
+/// in the recording and equals the records: P̂ per query, d_t per adapted layer and its median
+/// from the second query on, the heatmap, camera images at every step.
+#[test]
+fn phaselora_rollout_recording_matches_its_records() {
+    let d = out_dir("phaselora");
+    let (rrd, jsonl) = record_policy(&d, "runs/update_direction/ft_PhaseLoRA/checkpoint");
     let (meta, steps) = records::read(&jsonl).unwrap();
     assert_eq!(meta.adapter, "phaselora");
     assert_eq!(meta.layers.len(), 28, "4 expert layers x 7 projections");
@@ -215,27 +222,7 @@ fn phaselora_rollout_recording_matches_its_records() {
 #[test]
 fn static_lora_policy_logs_zero_d_t_and_says_so() {
     let d = out_dir("lora");
-    let (rrd, jsonl) = (d.join("out.rrd"), d.join("out.jsonl"));
-    let status = Command::new(env!("CARGO_BIN_EXE_rollout"))
-        .current_dir(repo(""))
-        .args([
-            "--scene",
-            "scenes/libero_spatial_0.toml",
-            "--episodes",
-            "1",
-            "--seed",
-            "100",
-            "--policy",
-            "runs/learned/ft_lora_spatial/checkpoint",
-        ])
-        .arg("--rerun")
-        .arg(&rrd)
-        .arg("--records")
-        .arg(&jsonl)
-        .stdout(std::process::Stdio::null())
-        .status()
-        .unwrap();
-    assert!(status.success());
+    let (rrd, jsonl) = record_policy(&d, "runs/learned/ft_lora_spatial/checkpoint");
     let (meta, steps) = records::read(&jsonl).unwrap();
     assert_eq!(meta.adapter, "lora");
     assert!(meta.layers.is_empty());
