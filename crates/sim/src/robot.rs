@@ -12,6 +12,9 @@ use std::path::Path;
 pub const GRASP_SITE: &str = "grasp_site";
 /// Name of the URDF frame the wrist camera rides on.
 pub const CAMERA_MOUNT: &str = "camera_mount";
+/// Stiffness (N m / rad) of the implicit joint springs that carry the arm torques
+/// ([`Robot::apply_arm_torques`]).
+pub(crate) const TORQUE_SPRING_K: f32 = 1e-3;
 
 /// The arm inside a world.
 #[derive(Debug, Clone)]
@@ -323,28 +326,28 @@ impl Robot {
         }
     }
 
-    /// Applies generalized torques to the arm joints as equal and opposite torques on each
-    /// joint's child and parent link (exact for revolute joints: the induced generalized force
-    /// on the joint's own dof is `tau`, on every other dof zero).
-    pub(crate) fn apply_arm_torques(
-        &self,
-        bodies: &mut RigidBodySet,
-        joints: &MultibodyJointSet,
-        tau: &[f64],
-    ) {
-        let mb = self.multibody(joints);
+    /// Applies generalized torques to the arm joints through each joint's implicit multibody
+    /// spring: stiffness [`TORQUE_SPRING_K`], rest `q + tau / k`, so the spring's generalized
+    /// force `-k (q - rest)` is `tau` on the joint's own dof and zero on every other. Unlike
+    /// link torques (`RigidBody::add_torque`), this touches no rigid body, so Rapier does not
+    /// treat the links as modified by the user and keeps its solver contact graph from one step
+    /// to the next. The spring's implicit terms are negligible at this stiffness: `k h q'`
+    /// (h = the solver substep, 1 ms) is 1e-6 N m per rad/s, `k h^2` on the mass-matrix diagonal
+    /// 1e-9 kg m^2, the change of `-k q` over a 2 ms step 1e-6 N m per mrad moved; the f32 rest
+    /// keeps `tau` to ~1e-7 relative.
+    pub(crate) fn apply_arm_torques(&self, joints: &mut MultibodyJointSet, tau: &[f64]) {
+        let Some(mb) = joints.get_multibody_mut_internal(self.multibody) else {
+            return;
+        };
         for (k, &ji) in self.arm.iter().enumerate() {
             let joint = &self.loaded.joints[ji];
-            let link = mb.link(joint.multibody_link_id).expect("joint link exists");
-            let jac = mb.body_jacobian(link.link_id());
-            let d = joint.dof_index;
-            let axis = Vector::new(jac[(3, d)], jac[(4, d)], jac[(5, d)]);
-            let torque = axis * tau[k] as f32;
-            let child = link.rigid_body_handle();
-            bodies[child].add_torque(torque, true);
-            if let Some(parent) = link.parent_id().and_then(|p| mb.link(p)) {
-                bodies[parent.rigid_body_handle()].add_torque(-torque, true);
-            }
+            let Some(link) = mb.link_mut(joint.multibody_link_id) else {
+                continue;
+            };
+            let q = link.joint().coords()[joint.coord_axis];
+            let rest = q + tau[k] as f32 / TORQUE_SPRING_K;
+            link.joint
+                .set_spring(joint.coord_axis, TORQUE_SPRING_K, rest);
         }
     }
 }

@@ -36,13 +36,9 @@ fn arm_accelerations(scene: &str, qdot: &[f32], compensate: f64) -> (Vec<f64>, f
     }
     let d = w.dynamics();
     let c_norm = d.coriolis.norm();
-    for (_, b) in w.phys.bodies.iter_mut() {
-        b.reset_forces(false);
-        b.reset_torques(false);
-    }
     let tau = &d.coriolis * compensate;
     w.robot
-        .apply_arm_torques(&mut w.phys.bodies, &w.phys.multibody_joints, tau.as_slice());
+        .apply_arm_torques(&mut w.phys.multibody_joints, tau.as_slice());
     w.phys.step();
     let mb = w.robot.multibody(&w.phys.multibody_joints);
     let v = mb.generalized_velocity();

@@ -32,6 +32,11 @@ pub const PHYSICS_DT: f32 = 0.002;
 pub const SOLVER_ITERATIONS: usize = 2;
 /// Physics substeps per control step (20 Hz control).
 pub const SUBSTEPS: usize = 25;
+/// How long (s) an object or fixture part must stay below Rapier's sleep threshold (farthest
+/// point slower than 5 cm/s) before it sleeps; Rapier's default is 0.5 s. A resting body costs
+/// nothing until something touches it, and imported LIBERO scenes rest from their first step
+/// (crates/sim/README.md, "Simulation cost").
+pub const TIME_UNTIL_SLEEP: f32 = 0.1;
 /// Physics steps run at reset so objects settle before the first observation.
 pub const SETTLE_SUBSTEPS: usize = 50;
 
@@ -93,6 +98,8 @@ pub struct World {
     pub(crate) time: f64,
     /// A wrench applied to one body on every substep (tools and tests).
     pub(crate) external_wrench: Option<(RigidBodyHandle, Vector, Vector)>,
+    /// The body `external_wrench` was last applied to (its force is cleared next substep).
+    pub(crate) wrench_applied: Option<RigidBodyHandle>,
 }
 
 impl World {
@@ -141,6 +148,12 @@ impl World {
             .zip(poses)
             .map(|(o, p)| build::object(&mut phys, o, p))
             .collect();
+        // Objects and fixture parts (the robot is built next and never sleeps).
+        for (_, b) in phys.bodies.iter_mut() {
+            if b.is_dynamic() {
+                b.activation_mut().time_until_sleep = TIME_UNTIL_SLEEP;
+            }
+        }
 
         let r = &spec.robot;
         let base = Pose::from_parts(
@@ -245,6 +258,7 @@ impl World {
             finger_target,
             time: 0.0,
             external_wrench: None,
+            wrench_applied: None,
         };
         world.set_finger_target(finger_target);
         let dyn_ = world.dynamics();
@@ -363,7 +377,11 @@ impl World {
         }
         let dyn_ = self.dynamics();
         let (tau, clipped) = self.osc.torques(&dyn_, &self.robot.effort);
-        for (_, b) in self.phys.bodies.iter_mut() {
+        // Only a body that carries a wrench is touched: any `get_mut` marks a body modified,
+        // which makes Rapier rebuild its solver contact graph at the next step.
+        if let Some(body) = self.wrench_applied.take()
+            && let Some(b) = self.phys.bodies.get_mut(body)
+        {
             b.reset_forces(false);
             b.reset_torques(false);
         }
@@ -372,12 +390,10 @@ impl World {
         {
             b.add_force(force, true);
             b.add_torque(torque, true);
+            self.wrench_applied = Some(body);
         }
-        self.robot.apply_arm_torques(
-            &mut self.phys.bodies,
-            &self.phys.multibody_joints,
-            tau.as_slice(),
-        );
+        self.robot
+            .apply_arm_torques(&mut self.phys.multibody_joints, tau.as_slice());
         self.phys.step();
         self.time += PHYSICS_DT as f64;
         clipped

@@ -78,7 +78,7 @@ pub struct LoadedJoint {
     /// Mimic offset (0 when not a mimic joint).
     pub mimic_offset: f64,
     /// Spatial coordinate index inside the link's joint (`3` = AngX for rotations, `0` = LinX).
-    pub(super) coord_axis: usize,
+    pub coord_axis: usize,
 }
 
 /// The result of [`RobotDescription::build_multibody`]: handles and conventions of the robot.

@@ -6,6 +6,7 @@ use rapier3d::math::{Pose, Real, Rotation, Vector};
 use std::collections::HashMap;
 use std::sync::Mutex;
 
+use super::hull_simplify::{HULL_TOLERANCE, simplified_hull_points};
 use crate::error::UrdfError;
 use crate::mesh::read_stl_vertices;
 use crate::model::Geometry;
@@ -128,7 +129,8 @@ pub(super) fn collider_for(
             // parry's hull computation is not guaranteed panic-free on degenerate point clouds;
             // a panic here becomes an error like any other bad mesh.
             let hull = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                ColliderBuilder::convex_hull(&points)
+                simplified_hull_points(&points, HULL_TOLERANCE)
+                    .and_then(|p| ColliderBuilder::convex_hull(&p))
             }))
             .map_err(|_| bad("convex hull computation failed".to_string()))?;
             let builder = hull.ok_or_else(|| bad("degenerate convex hull".to_string()))?;
@@ -162,7 +164,9 @@ mod tests {
             .iter()
             .map(|p| Vector::new(p[0], p[1], p[2]))
             .collect();
-        let fresh = SharedShape::convex_hull(&points).unwrap();
+        let fresh =
+            SharedShape::convex_hull(&simplified_hull_points(&points, HULL_TOLERANCE).unwrap())
+                .unwrap();
         let (cached, fresh) = (
             b.shape.as_convex_polyhedron().unwrap(),
             fresh.as_convex_polyhedron().unwrap(),
