@@ -32,11 +32,6 @@ pub const PHYSICS_DT: f32 = 0.002;
 pub const SOLVER_ITERATIONS: usize = 2;
 /// Physics substeps per control step (20 Hz control).
 pub const SUBSTEPS: usize = 25;
-/// How long (s) an object or fixture part must stay below Rapier's sleep threshold (farthest
-/// point slower than 5 cm/s) before it sleeps; Rapier's default is 0.5 s. A resting body costs
-/// nothing until something touches it, and imported LIBERO scenes rest from their first step
-/// (crates/sim/README.md, "Simulation cost").
-pub const TIME_UNTIL_SLEEP: f32 = 0.1;
 /// Physics steps run at reset so objects settle before the first observation.
 pub const SETTLE_SUBSTEPS: usize = 50;
 
@@ -148,12 +143,6 @@ impl World {
             .zip(poses)
             .map(|(o, p)| build::object(&mut phys, o, p))
             .collect();
-        // Objects and fixture parts (the robot is built next and never sleeps).
-        for (_, b) in phys.bodies.iter_mut() {
-            if b.is_dynamic() {
-                b.activation_mut().time_until_sleep = TIME_UNTIL_SLEEP;
-            }
-        }
 
         let r = &spec.robot;
         let base = Pose::from_parts(
