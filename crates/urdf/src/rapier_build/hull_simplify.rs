@@ -41,6 +41,7 @@ pub(super) fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Optio
     if chosen.len() < 4 {
         return Some(full);
     }
+    let mut pending: Vec<usize> = (0..full.len()).collect();
     loop {
         let subset: Vec<Vector> = chosen.iter().map(|&i| full[i]).collect();
         let Ok((verts, tris)) = try_convex_hull(&subset) else {
@@ -59,14 +60,18 @@ pub(super) fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Optio
         let inside = verts.iter().copied().sum::<Vector>() / verts.len() as f32;
         // Per face, the vertex farthest outside among those nearest to that face; all of
         // them join the subset (as in quickhull: a few rounds instead of one per vertex).
+        // The subset only grows, so its hull only grows: a vertex within the tolerance once
+        // stays within it and is not measured again.
         let mut worst = vec![(tolerance, usize::MAX); faces.len()];
-        for (i, &p) in full.iter().enumerate() {
-            if let Some((d, f)) = distance_to_hull(p, &faces, inside)
-                && d > worst[f].0
-            {
-                worst[f] = (d, i);
+        pending.retain(|&i| match distance_to_hull(full[i], &faces, inside) {
+            Some((d, f)) if d > tolerance => {
+                if d > worst[f].0 {
+                    worst[f] = (d, i);
+                }
+                true
             }
-        }
+            _ => false,
+        });
         let before = chosen.len();
         for &(_, i) in &worst {
             if i != usize::MAX && !chosen.contains(&i) {
