@@ -19,6 +19,38 @@ fn main() -> anyhow::Result<()> {
         opts.insert("init_state".into(), InfoValue::Int(0));
     }
     env.reset(Some(seed), Some(&opts))?;
+    if let Some(w) = env.world() {
+        // What the colliders are made of (the cameras draw every collider).
+        let mut kinds = std::collections::BTreeMap::<String, (usize, usize)>::new();
+        for (_, c) in w.colliders().iter() {
+            let shape = c.shape();
+            let parts: Vec<&dyn phaselora_sim::rapier3d::parry::shape::Shape> =
+                match shape.as_compound() {
+                    Some(comp) => comp.shapes().iter().map(|(_, s)| s.as_ref()).collect(),
+                    None => vec![shape],
+                };
+            for s in parts {
+                let (name, verts) = match s.as_convex_polyhedron() {
+                    Some(p) => ("convex", p.points().len()),
+                    None => match s.as_trimesh() {
+                        Some(m) => ("trimesh", m.vertices().len()),
+                        None => (
+                            if s.as_cuboid().is_some() {
+                                "cuboid"
+                            } else {
+                                "other"
+                            },
+                            0,
+                        ),
+                    },
+                };
+                let e = kinds.entry(name.to_string()).or_default();
+                e.0 += 1;
+                e.1 += verts;
+            }
+        }
+        println!("shapes (count, vertices): {kinds:?}");
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     for step in 0..steps {
         let a: Vec<f32> = (0..7)

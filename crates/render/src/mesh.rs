@@ -6,7 +6,8 @@
 
 use bytemuck::{Pod, Zeroable};
 use phaselora_sim::rapier3d::glamx::Vec3;
-use phaselora_sim::rapier3d::parry::shape::{Shape, TypedShape};
+use phaselora_sim::rapier3d::parry::shape::{ConvexPolyhedron, Shape, TypedShape};
+use phaselora_sim::rapier3d::parry::transformation::try_convex_hull;
 
 /// Segments around a cylinder's or a sphere's axis. Few: a software rasteriser pays per
 /// triangle, and a 5 cm sphere covers about ten pixels of a 128 x 128 agentview.
@@ -118,7 +119,7 @@ pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
     let mesh = match shape.as_typed_shape() {
         TypedShape::Compound(_) => return None,
         TypedShape::Cuboid(c) => flat(c.to_trimesh()),
-        TypedShape::ConvexPolyhedron(p) => flat(p.to_trimesh()),
+        TypedShape::ConvexPolyhedron(p) => flat(drawn_hull(p)),
         TypedShape::TriMesh(m) => flat((m.vertices().to_vec(), m.indices().to_vec())),
         TypedShape::Ball(b) => {
             let r = b.radius;
@@ -156,6 +157,27 @@ pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
         }
     };
     Some(Mesh::from_triangles(mesh))
+}
+
+/// Convex hulls with more than this many vertices are drawn simplified ([`drawn_hull`]).
+const DRAWN_HULL_MAX_VERTICES: usize = 64;
+/// How far (m) a drawn hull may lie inside the collision hull: 2 mm, a third of an agentview
+/// pixel at 1 m (128 px over 45 deg: 6.5 mm) and not visible in the wrist view, where only the
+/// fingers (17 vertices, drawn exactly) come close.
+const DRAWN_HULL_TOLERANCE: f32 = 2e-3;
+
+/// The triangles drawn for a convex hull: the hull itself when it is small, else a subset of its
+/// vertices within [`DRAWN_HULL_TOLERANCE`] of it (the Panda's ~1,200 hull vertices were half of a
+/// LIBERO scene's triangles, and a software rasteriser pays per triangle).
+fn drawn_hull(p: &ConvexPolyhedron) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    if p.points().len() > DRAWN_HULL_MAX_VERTICES
+        && let Some(points) =
+            phaselora_sim::phaselora_urdf::simplified_hull_points(p.points(), DRAWN_HULL_TOLERANCE)
+        && let Ok(hull) = try_convex_hull(&points)
+    {
+        return hull;
+    }
+    p.to_trimesh()
 }
 
 /// Unindexes a mesh with one normal per triangle, pointing away from the vertex centroid
@@ -214,6 +236,38 @@ mod tests {
                 "counter-clockwise from outside"
             );
         }
+    }
+
+    #[test]
+    fn large_hulls_are_drawn_with_fewer_triangles_small_ones_exactly() {
+        // A fine sphere-like hull (200 vertices within 5 cm) and a small box-like one.
+        let fine: Vec<Vec3> = (0..200)
+            .map(|i| {
+                let (t, p) = (i as f32 * 2.399_963, (i as f32 + 0.5) / 200.0);
+                let z = 1.0 - 2.0 * p;
+                let r = (1.0 - z * z).sqrt();
+                Vec3::new(r * t.cos(), r * t.sin(), z) * 0.05
+            })
+            .collect();
+        let hull = ConvexPolyhedron::from_convex_hull(&fine).unwrap();
+        let drawn = tessellate(&hull).unwrap();
+        let exact = hull.to_trimesh().1.len();
+        assert!(
+            drawn.indices.len() / 3 < exact,
+            "{} of {exact}",
+            drawn.indices.len() / 3
+        );
+        assert_outward_and_ccw(&drawn);
+        // Every drawn vertex is a vertex of the hull (the drawn shape lies inside it).
+        for v in &drawn.vertices {
+            let p = Vec3::from(v.position);
+            assert!(hull.points().iter().any(|q| (*q - p).length() < 1e-6));
+        }
+        let small = ConvexPolyhedron::from_convex_hull(&fine[..20]).unwrap();
+        assert_eq!(
+            tessellate(&small).unwrap().indices.len() / 3,
+            small.to_trimesh().1.len()
+        );
     }
 
     #[test]

@@ -29,6 +29,7 @@ pub use env::{CameraRenderer, DEFAULT_SEED, TabletopEnv, make, observe_state};
 pub use error::{SceneError, SimError};
 pub use obs::{ObjectPose, Observation, RgbImage};
 /// Re-export of the physics engine, for renderers and tools reading [`World`].
+pub use phaselora_urdf;
 pub use rapier3d;
 pub use scene::Scene;
 pub use world::World;

@@ -52,6 +52,7 @@ pub use model::{
     Collision, Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic, ParseOptions,
     RobotDescription,
 };
+pub use rapier_build::hull_simplify::{HULL_TOLERANCE, simplified_hull_points};
 pub use rapier_build::{BuildOptions, Frame, LoadedJoint, LoadedLink, LoadedRobot};
 
 /// Path of the Piper twin URDF inside this repository (for tools and tests run from the workspace).

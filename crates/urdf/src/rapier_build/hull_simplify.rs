@@ -14,9 +14,10 @@ use rapier3d::parry::transformation::try_convex_hull;
 /// Default tolerance (m) for robot collision meshes: 0.5 mm.
 pub const HULL_TOLERANCE: f32 = 5e-4;
 
-/// The vertices of the full hull of `points` reduced as described in the module docs, or `None`
-/// when the points have no 3-D hull.
-pub(super) fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Option<Vec<Vector>> {
+/// The vertices of the full hull of `points` reduced as described in the module docs (no vertex
+/// of the full hull more than `tolerance` outside their hull), or `None` when the points have no
+/// 3-D hull.
+pub fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Option<Vec<Vector>> {
     let (full, _) = try_convex_hull(points).ok()?;
     if full.len() < 4 {
         return None;

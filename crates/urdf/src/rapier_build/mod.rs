@@ -18,7 +18,7 @@ use rapier3d::math::{Pose, Real, Vector};
 use crate::error::UrdfError;
 use crate::model::{JointKind, RobotDescription};
 
-mod hull_simplify;
+pub mod hull_simplify;
 mod loaded;
 mod mass;
 mod options;
