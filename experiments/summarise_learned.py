@@ -21,7 +21,12 @@ VARIANTS = json.loads(os.environ.get("VARIANTS", "null")) or {
     "clean|": "round 2: clean demos, pretrain 1500 steps",
     "dart|": "round 2: DART demos (std 0.15, corr 0.8), pretrain 1500 steps",
     "clean|_long": "round 2: clean demos, pretrain 1500 steps, 1500-step fine-tune",
+    "r3|": "round 3: pretrain 4000 steps, +120 Piper / +40 Spatial demos, 1500-step fine-tune",
+    "r3|_600": "round 3 base, 600-step fine-tune",
+    "r3_olddata|": "round 3 attribution: pretrain 4000 steps on round 2's set, 1500-step fine-tune",
 }
+# Pipelines without their own expert / replay files take them from this one (else RUN's).
+FALLBACK = {"r3_olddata": "r3"}
 
 # Evaluation-time ablations of a final checkpoint: (task -> (SUBDIR, file), label, fine-tune steps).
 EVAL_ABLATIONS = [
@@ -29,6 +34,7 @@ EVAL_ABLATIONS = [
     (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 clean + `rollout --temporal-ensemble 0.1`", 600),
     (lambda t: ("dart", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 DART + `rollout --temporal-ensemble 0.1`", 600),
     (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}_long.jsonl"), "round 2 clean, fine-tune 1500 steps, + `--temporal-ensemble 0.1`", 1500),
+    (lambda t: ("r3", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 3, fine-tune 1500 steps, + `--temporal-ensemble 0.1`", 1500),
 ]
 
 def load(path):
@@ -96,8 +102,10 @@ for t in tasks:
         c = curve_of(sub, t, tag)
         if pol is None and not c:
             continue
-        exp = first(path(sub, f"expert_{t}.jsonl"), path("", f"expert_{t}.jsonl"))
-        reps = {s: rate(first(path(sub, f"replay_{t}_{s}.jsonl"), path("", f"replay_{t}_{s}.jsonl")))
+        fb = FALLBACK.get(sub, "")
+        exp = first(path(sub, f"expert_{t}.jsonl"), path(fb, f"expert_{t}.jsonl"), path("", f"expert_{t}.jsonl"))
+        reps = {s: rate(first(path(sub, f"replay_{t}_{s}.jsonl"), path(fb, f"replay_{t}_{s}.jsonl"),
+                              path("", f"replay_{t}_{s}.jsonl")))
                 for s in (5000, 5001, 5002)}
         variants[key] = {"label": label, "policy": rate(pol), "steps": ft_steps(sub, t, tag),
                          "policy_diagnostics": mean_diag(pol), "expert": rate(exp),
@@ -210,6 +218,7 @@ def drow(label, rows):
     lines.append(f"| {label} | {len(rows)} | {d['max_lift']} | {d['never_closed']} | {d['gripper_flips']} | {d['blocked_descent_steps']} | {d['hover_share']} | {d['max_orientation_drift']} | {d['final_object_target_xy']} |")
 for t in tasks:
     drow(f"{t}: expert", load(path("", f"expert_{t}.jsonl")))
+    drow(f"{t}: expert (round 3 code)", load(path("r3", f"expert_{t}.jsonl")))
     for key, v in summary["tasks"][t]["variants"].items():
         sub, tag = key.split("|")
         pol = load(path(sub, f"eval_{adapter}_{t}{tag}.jsonl")) or []
