@@ -73,7 +73,12 @@ fn diag_object(
         .goal
         .iter()
         .find(|g| g.predicate == "on" || g.predicate == "in")?;
-    obs.object(g.args.first()?).map(|o| o.position)
+    obs.object(g.args.first()?).map(|o| {
+        let [x, y, z, w] = o.quaternion;
+        let (ax, ay) = (2.0 * (x * z + w * y), 2.0 * (y * z - w * x));
+        eprint!("[up {:.3} {:.3}] ", ax, ay);
+        o.position
+    })
 }
 
 fn main() -> Result<()> {
@@ -174,7 +179,7 @@ fn main() -> Result<()> {
                     if args.trace {
                         let o = diag_object(&scene.spec, &obs);
                         eprintln!(
-                            "{steps:3} {:?} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?}",
+                            "{steps:3} {:?} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
                             expert.as_ref().and_then(|x| x.last()),
                             expert.as_ref().and_then(|x| x.last_target()),
                             obs.grasp_site_position
@@ -182,7 +187,11 @@ fn main() -> Result<()> {
                             o.map(|p| p.map(|v| (v * 1000.0).round() / 1000.0)),
                             obs.finger_positions,
                             obs.gripper_command,
-                            action.map(|v| (v * 100.0).round() / 100.0)
+                            action.map(|v| (v * 100.0).round() / 100.0),
+                            obs.joint_positions
+                                .iter()
+                                .map(|v| (v * 100.0).round() / 100.0)
+                                .collect::<Vec<_>>()
                         );
                     }
                     let step = env.step(&action)?;

@@ -164,6 +164,14 @@ impl ObjectGeometry {
         }))
     }
 
+    /// World position of the bottom centre of the object's own bounding box at `position`,
+    /// `quat` (`[x, y, z, w]`).
+    pub fn base(&self, position: [f32; 3], quat: [f32; 4]) -> [f32; 3] {
+        let (lo, hi) = bounds(self.points.iter().copied());
+        let r = rotate(quat, [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]]);
+        [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
+    }
+
     /// The horizontal direction (unit, world) across the object's narrowest horizontal
     /// extent and that extent (m), at orientation `quat`; `None` when the footprint is round
     /// (the two extents within 15 %).

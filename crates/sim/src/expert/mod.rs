@@ -61,6 +61,13 @@ pub enum ExpertError {
 }
 
 const GAIN: f32 = 1.0 / 0.05;
+/// Extra proportional gain on small position errors: the goal is commanded past the target by
+/// `BOOST` times the error, the extra offset saturating at `BOOST_CAP` (m). The OSC has no
+/// integral term, so a constant unmodelled force (joint friction, a held object's weight)
+/// leaves a steady error `e0`; commanding `(1 + BOOST) e` shrinks it to `e0 / (1 + BOOST)`.
+/// A function of the current error only (Markovian).
+const BOOST: f32 = 2.0;
+const BOOST_CAP: f32 = 0.01;
 const ROT_UNIT: f32 = 0.5;
 
 /// The goal-driven expert.
@@ -193,7 +200,15 @@ impl GoalExpert {
         };
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
-        let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
+        let boost = std::env::var("EXPERT_BOOST")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(BOOST);
+        let cap = std::env::var("EXPERT_BOOST_CAP")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(BOOST_CAP);
+        let c = |v: f32| ((v + (boost * v).clamp(-cap, cap)) * GAIN).clamp(-1.0, 1.0);
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         self.finish(
             [

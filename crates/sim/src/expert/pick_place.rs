@@ -48,6 +48,12 @@ pub struct PlaceTarget {
     pub carry_bottom: f32,
     /// Horizontal tolerance of a release (m).
     pub tolerance: f32,
+    /// Set the object down onto a surface (not dropped into a container, not a ball): lowered
+    /// until its footprint centre's bottom (not its lowest point: a bowl held by its rim
+    /// hangs tilted) touches, so that it is level and at rest when the fingers open.
+    pub set_down: bool,
+    /// Height of the surface it is set down on (m).
+    pub surface: f32,
 }
 
 /// The object as observed at this step.
@@ -66,9 +72,16 @@ pub struct ObjectView {
     pub clearance: f32,
     /// A ball (it rolls: released only once it touches down).
     pub ball: bool,
+    /// World position of the bottom of the object's footprint centre (its own frame's
+    /// bounding-box bottom centre): below the middle of the object even when it hangs tilted.
+    pub base: [f32; 3],
 }
 
 const CLEARANCE: f32 = 0.08;
+/// Height of a set-down object's base above the surface at which it is released (m), and the
+/// height at which it is released once the arm has stopped (pressed on the surface).
+const SET_DOWN: f32 = 0.004;
+const SET_DOWN_SETTLED: f32 = 0.015;
 const TOLERANCE: f32 = 0.006;
 const XY_DESCEND: f32 = 0.008;
 const XY_REAPPROACH: f32 = 0.02;
@@ -171,6 +184,10 @@ pub fn view(
     } else {
         let depth = if geometry.ball {
             0.5 * height
+                - std::env::var("EXPERT_BALL_UP")
+                    .ok()
+                    .and_then(|v| v.parse::<f32>().ok())
+                    .unwrap_or(0.0)
         } else {
             (0.5 * height).min(0.02)
         };
@@ -200,6 +217,7 @@ pub fn view(
         yaw_error,
         clearance: reach - 0.003 - half,
         ball: geometry.ball,
+        base: geometry.base(position, quat),
     }
 }
 
@@ -241,15 +259,25 @@ pub fn decide(
         let carry = shift(t.carry_bottom);
         let low = o.lo[2] < t.carry_bottom - 0.02;
         let above = o.lo[2] - t.release_bottom;
+        let base_above = o.base[2] - t.surface;
         let down = if o.ball {
             above < 0.004
+        } else if t.set_down {
+            base_above < SET_DOWN || (settled && base_above < SET_DOWN_SETTLED)
         } else {
             above < 0.01 || (settled && above < 0.03)
         };
         if off_xy < t.tolerance && down {
             (Phase::Release, site, -1.0)
         } else if off_xy < 0.01 || (off_xy < 0.03 && low) {
-            (Phase::Lower, shift(t.release_bottom), 1.0)
+            let goal = if t.set_down {
+                let mut g = shift(t.release_bottom);
+                g[2] = site[2] + t.release_bottom - o.base[2];
+                g
+            } else {
+                shift(t.release_bottom)
+            };
+            (Phase::Lower, goal, 1.0)
         } else if low {
             (Phase::Lift, [site[0], site[1], carry[2]], 1.0)
         } else {

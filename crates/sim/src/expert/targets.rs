@@ -8,6 +8,8 @@ use super::plan::Destination;
 use crate::obs::Observation;
 use crate::world::World;
 
+const SET_DOWN_ON: bool = true;
+
 impl GoalExpert {
     pub(super) fn place_target(
         &self,
@@ -93,14 +95,20 @@ impl GoalExpert {
                 ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
             }
         };
-        // Balls roll off when dropped: lowered until they touch.
-        let release_bottom = surface + if held.ball { 0.0 } else { 0.01 };
-        let carry_bottom = (release_bottom + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
+        // Balls roll off when dropped: lowered until they touch. Anything else set down on a
+        // surface is lowered onto it (aiming a little below: contact stops the arm); things
+        // dropped into a container are released 1 cm above its opening.
+        let set_down = !inside && !held.ball && std::env::var("EXPERT_SETDOWN").map(|v| v != "0").unwrap_or(SET_DOWN_ON);
+        let drop = surface + if held.ball { 0.0 } else { 0.01 };
+        let release_bottom = if set_down { surface - 0.005 } else { drop };
+        let carry_bottom = (drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
         Some(PlaceTarget {
             xy,
             release_bottom,
             carry_bottom,
             tolerance,
+            set_down,
+            surface,
         })
     }
 }
