@@ -77,6 +77,7 @@ pub struct GoalExpert {
     geometry: BTreeMap<String, ObjectGeometry>,
     closing_axis: ClosingAxis,
     min_grasp_height: f32,
+    fingertip_reach: f32,
     reference_axis: Option<((usize, f32), [f32; 3])>,
     noise: Option<(Normal<f32>, ChaCha8Rng)>,
     last: Option<(usize, Phase)>,
@@ -110,6 +111,7 @@ impl GoalExpert {
             geometry,
             closing_axis: scene.robot.profile.expert.closing_axis,
             min_grasp_height: scene.robot.profile.expert.min_grasp_height,
+            fingertip_reach: scene.robot.profile.expert.fingertip_reach,
             reference_axis: None,
             noise: None,
             last: None,
@@ -200,15 +202,7 @@ impl GoalExpert {
         };
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
-        let boost = std::env::var("EXPERT_BOOST")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(BOOST);
-        let cap = std::env::var("EXPERT_BOOST_CAP")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(BOOST_CAP);
-        let c = |v: f32| ((v + (boost * v).clamp(-cap, cap)) * GAIN).clamp(-1.0, 1.0);
+        let c = |v: f32| ((v + (BOOST * v).clamp(-BOOST_CAP, BOOST_CAP)) * GAIN).clamp(-1.0, 1.0);
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         self.finish(
             [
@@ -243,6 +237,7 @@ impl GoalExpert {
             closing_yaw: hand.closing_yaw,
             min_grasp_height: self.min_grasp_height,
             reach: hand.open_opening,
+            fingertip_reach: self.fingertip_reach,
         };
         let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles);
         let target = self.place_target(world, obs, destination, inside, &view)?;

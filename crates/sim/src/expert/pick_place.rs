@@ -118,8 +118,12 @@ pub struct Hand {
     pub min_grasp_height: f32,
     /// How far an open finger is from the site along the closing axis (m).
     pub reach: f32,
+    /// How far the finger tips reach past the site along the approach axis (m).
+    pub fingertip_reach: f32,
 }
 
+/// Height of the finger tips above a ball's equator at its grasp (m).
+const BALL_TIPS_ABOVE: f32 = 0.005;
 /// How far an open finger reaches from the grasp site along the closing axis (m).
 const FINGER_REACH: f32 = 0.04;
 /// Clearance below which a finger's landing spot counts as crowded (m).
@@ -140,6 +144,7 @@ pub fn view(
         closing_yaw,
         min_grasp_height,
         reach,
+        fingertip_reach,
     } = *hand;
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
@@ -183,11 +188,9 @@ pub fn view(
         )
     } else {
         let depth = if geometry.ball {
-            0.5 * height
-                - std::env::var("EXPERT_BALL_UP")
-                    .ok()
-                    .and_then(|v| v.parse::<f32>().ok())
-                    .unwrap_or(0.0)
+            // Tips just above the equator: descending fingers never pass the widest part,
+            // where a ball nearly as wide as the open hand is touched and rolls away.
+            0.5 * height - fingertip_reach - BALL_TIPS_ABOVE
         } else {
             (0.5 * height).min(0.02)
         };

@@ -8,8 +8,6 @@ use super::plan::Destination;
 use crate::obs::Observation;
 use crate::world::World;
 
-const SET_DOWN_ON: bool = true;
-
 impl GoalExpert {
     pub(super) fn place_target(
         &self,
@@ -98,7 +96,7 @@ impl GoalExpert {
         // Balls roll off when dropped: lowered until they touch. Anything else set down on a
         // surface is lowered onto it (aiming a little below: contact stops the arm); things
         // dropped into a container are released 1 cm above its opening.
-        let set_down = !inside && !held.ball && std::env::var("EXPERT_SETDOWN").map(|v| v != "0").unwrap_or(SET_DOWN_ON);
+        let set_down = !inside && !held.ball;
         let drop = surface + if held.ball { 0.0 } else { 0.01 };
         let release_bottom = if set_down { surface - 0.005 } else { drop };
         let carry_bottom = (drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);

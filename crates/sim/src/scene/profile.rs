@@ -118,6 +118,11 @@ pub struct ExpertProfile {
     /// the Panda's is `"x"`.
     #[serde(default)]
     pub closing_axis: ClosingAxis,
+    /// How far the finger tips reach past the grasp site along the approach axis (m): a ball
+    /// is grasped with the tips just above its equator. Default 0.030 (Piper: its site is
+    /// at the pad centres, 30 mm back from the tips).
+    #[serde(default = "default_fingertip_reach")]
+    pub fingertip_reach: f32,
 }
 
 /// A grasp-site axis in the site's xy plane.
@@ -137,6 +142,9 @@ fn default_min_grasp_height() -> f32 {
 fn default_grasp_depth() -> f32 {
     0.008
 }
+fn default_fingertip_reach() -> f32 {
+    0.030
+}
 
 impl Default for ExpertProfile {
     fn default() -> Self {
@@ -144,6 +152,7 @@ impl Default for ExpertProfile {
             min_grasp_height: default_min_grasp_height(),
             grasp_depth: default_grasp_depth(),
             closing_axis: ClosingAxis::Y,
+            fingertip_reach: default_fingertip_reach(),
         }
     }
 }
@@ -210,6 +219,7 @@ impl RobotProfile {
             ("gripper.damping".into(), p.gripper.damping),
             ("expert.min_grasp_height".into(), p.expert.min_grasp_height),
             ("expert.grasp_depth".into(), p.expert.grasp_depth),
+            ("expert.fingertip_reach".into(), p.expert.fingertip_reach),
         ];
         for (name, v) in &p.joints.armature {
             checks.push((format!("joints.armature.{name}"), *v));
