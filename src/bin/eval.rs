@@ -73,11 +73,22 @@ fn diag_object(
         .goal
         .iter()
         .find(|g| g.predicate == "on" || g.predicate == "in")?;
+    obs.object(g.args.first()?).map(|o| o.position)
+}
+
+/// Horizontal components of the object of interest's up axis (its tilt), for `--trace`.
+fn diag_tilt(
+    scene: &phaselora_sim::scene::SceneFile,
+    obs: &phaselora_sim::Observation,
+) -> Option<[f32; 2]> {
+    let g = scene
+        .goal
+        .iter()
+        .find(|g| g.predicate == "on" || g.predicate == "in")?;
     obs.object(g.args.first()?).map(|o| {
         let [x, y, z, w] = o.quaternion;
-        let (ax, ay) = (2.0 * (x * z + w * y), 2.0 * (y * z - w * x));
-        eprint!("[up {:.3} {:.3}] ", ax, ay);
-        o.position
+        let r = |v: f32| (v * 1000.0).round() / 1000.0;
+        [r(2.0 * (x * z + w * y)), r(2.0 * (y * z - w * x))]
     })
 }
 
@@ -179,12 +190,13 @@ fn main() -> Result<()> {
                     if args.trace {
                         let o = diag_object(&scene.spec, &obs);
                         eprintln!(
-                            "{steps:3} {:?} {:?} site {:?} obj {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
+                            "{steps:3} {:?} {:?} site {:?} obj {:?} tilt {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
                             expert.as_ref().and_then(|x| x.last()),
                             expert.as_ref().and_then(|x| x.last_target()),
                             obs.grasp_site_position
                                 .map(|v| (v * 1000.0).round() / 1000.0),
                             o.map(|p| p.map(|v| (v * 1000.0).round() / 1000.0)),
+                            diag_tilt(&scene.spec, &obs),
                             obs.finger_positions,
                             obs.gripper_command,
                             action.map(|v| (v * 100.0).round() / 100.0),

@@ -1,6 +1,7 @@
 //! Simulation benchmark: control steps/s of one env (random and scripted actions) and of a
 //! VecEnv on all cores, LIBERO-Spatial-style scene, no rendering; or, with `--libero`, task 0 of
-//! every LIBERO suite against that scene in the same run (`libero.rs`). Prints medians over
+//! every LIBERO suite against that scene in the same run (`libero.rs`); or, with `--expert`,
+//! the goal-driven expert's episodes per minute on LIBERO-Spatial (`expert.rs`). Prints medians over
 //! `--runs` runs; the last stdout line is one JSON object.
 
 use anyhow::{Context, Result};
@@ -14,6 +15,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+mod expert;
 mod libero;
 
 /// Measure simulator throughput (control steps per second, 1 step = 25 physics substeps).
@@ -43,6 +45,16 @@ struct Args {
     /// without a GPU).
     #[arg(long)]
     no_cameras: bool,
+    /// Instead: episodes per minute of the goal-driven expert on LIBERO-Spatial (LIBERO's
+    /// protocol, one env, no cameras; `expert.rs`), median over `--runs`.
+    #[arg(long)]
+    expert: bool,
+    /// With `--expert`: initial states per task (each run plays 10 x this many episodes).
+    #[arg(long, default_value_t = 2)]
+    expert_states: usize,
+    /// With `--expert`: the LIBERO scenes root.
+    #[arg(long, default_value = "scenes/libero")]
+    libero_scenes: PathBuf,
     /// With `--libero`: print each scene's contact statistics at the end of its first run
     /// (colliders, bodies asleep, contact pairs by owner, solver contacts) to stderr.
     #[arg(long)]
@@ -121,6 +133,9 @@ fn main() -> Result<()> {
     let args = Args::parse();
     if args.libero {
         return libero::bench(&args);
+    }
+    if args.expert {
+        return expert::bench(&args);
     }
     let scene = Arc::new(Scene::load(&args.scene)?);
     let cores = std::thread::available_parallelism()

@@ -24,6 +24,7 @@
 //! expert's own ChaCha8 stream; off by default (reference runs).
 
 pub mod articulate;
+pub mod clearance;
 pub mod contact_skills;
 pub mod geometry;
 pub mod pick_place;
@@ -239,7 +240,8 @@ impl GoalExpert {
             reach: hand.open_opening,
             fingertip_reach: self.fingertip_reach,
         };
-        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles);
+        let free = |p: [f32; 3]| clearance::fixture_distance(world, p, 0.1);
+        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
         let target = self.place_target(world, obs, destination, inside, &view)?;
         self.last_target = Some([
             target.xy[0],

@@ -82,6 +82,9 @@ const CLEARANCE: f32 = 0.08;
 /// height at which it is released once the arm has stopped (pressed on the surface).
 const SET_DOWN: f32 = 0.004;
 const SET_DOWN_SETTLED: f32 = 0.015;
+/// Horizontal error to the destination within which an arm that has stopped lowers and sets
+/// the object down anyway (m); LIBERO's `on` check allows 3 cm.
+const STALLED_PLACE: f32 = 0.02;
 const TOLERANCE: f32 = 0.006;
 const XY_DESCEND: f32 = 0.008;
 const XY_REAPPROACH: f32 = 0.02;
@@ -130,13 +133,15 @@ const FINGER_REACH: f32 = 0.04;
 const CROWDED: f32 = 0.015;
 
 /// The grasp point and yaw error of an object seen at `position`, `quat`; `obstacles` are the
-/// world bounds of the other objects.
+/// world bounds of the other objects, `fixture_free` the distance from a point to the nearest
+/// fixture collider.
 pub fn view(
     geometry: &ObjectGeometry,
     position: [f32; 3],
     quat: [f32; 4],
     hand: &Hand,
     obstacles: &[([f32; 3], [f32; 3])],
+    fixture_free: &dyn Fn([f32; 3]) -> f32,
 ) -> ObjectView {
     let Hand {
         site,
@@ -155,14 +160,16 @@ pub fn view(
         let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 1.0 * geometry.wall;
         let side = closing_dir[0] * (site[0] - c[0]) + closing_dir[1] * (site[1] - c[1]);
         let z = (hi[2] - 0.022).max(lo[2] + min_grasp_height);
-        // The outer finger must not land on a neighbour: take the gripper's side unless its
-        // outer finger is crowded and the other side is freer.
-        let clearance = |s: f32| {
+        // The outer finger must not land on a neighbour or on a fixture (a drawer's side
+        // wall): take the gripper's side unless its outer finger is crowded and the other
+        // side is freer; if both are crowded, turn the hand to the freest of 8 fixed world
+        // directions (fixed, so that the choice does not move while the hand turns).
+        let clearance = |dir: [f32; 2], s: f32| {
             let p = [
-                c[0] + s * (r + FINGER_REACH) * closing_dir[0],
-                c[1] + s * (r + FINGER_REACH) * closing_dir[1],
+                c[0] + s * (r + FINGER_REACH) * dir[0],
+                c[1] + s * (r + FINGER_REACH) * dir[1],
             ];
-            obstacles
+            let objects = obstacles
                 .iter()
                 .filter(|(_, ohi)| ohi[2] > z - 0.03)
                 .map(|(olo, ohi)| {
@@ -170,22 +177,38 @@ pub fn view(
                     let dy = (olo[1] - p[1]).max(p[1] - ohi[1]).max(0.0);
                     dx.hypot(dy)
                 })
-                .fold(f32::INFINITY, f32::min)
+                .fold(f32::INFINITY, f32::min);
+            let perp = [-dir[1], dir[0]];
+            let mut fixtures = f32::INFINITY;
+            for w in [-0.01, 0.0, 0.01] {
+                for dz in [-0.015, 0.0, 0.02] {
+                    let q = [p[0] + w * perp[0], p[1] + w * perp[1], z + dz];
+                    fixtures = fixtures.min(fixture_free(q));
+                }
+            }
+            objects.min(fixtures)
         };
         let s0 = if side >= 0.0 { 1.0 } else { -1.0 };
-        let s = if clearance(s0) < CROWDED && clearance(-s0) > clearance(s0) {
-            -s0
+        let (c0, c1) = (clearance(closing_dir, s0), clearance(closing_dir, -s0));
+        let s = if c0 < CROWDED && c1 > c0 { -s0 } else { s0 };
+        let (dir, s, yaw) = if c0.max(c1) >= CROWDED {
+            (closing_dir, s, 0.0)
         } else {
-            s0
+            let mut best = (closing_dir, s, 0.0, c0.max(c1));
+            for k in 0..8 {
+                let a = k as f32 * std::f32::consts::FRAC_PI_8;
+                let d = [a.cos(), a.sin()];
+                let turn = crate::scripted::wrap(a - closing_yaw, std::f32::consts::PI);
+                for sk in [1.0, -1.0] {
+                    let ck = clearance(d, sk);
+                    if ck > best.3 + 0.005 {
+                        best = (d, sk, turn, ck);
+                    }
+                }
+            }
+            (best.0, best.1, best.2)
         };
-        (
-            [
-                c[0] + s * r * closing_dir[0],
-                c[1] + s * r * closing_dir[1],
-                z,
-            ],
-            0.0,
-        )
+        ([c[0] + s * r * dir[0], c[1] + s * r * dir[1], z], yaw)
     } else {
         let depth = if geometry.ball {
             // Tips just above the equator: descending fingers never pass the widest part,
@@ -270,9 +293,12 @@ pub fn decide(
         } else {
             above < 0.01 || (settled && above < 0.03)
         };
-        if off_xy < t.tolerance && down {
+        // An arm stopped short of the destination (the edge of its workspace): set the object
+        // down where it is if that is close enough.
+        let stalled = settled && off_xy < STALLED_PLACE;
+        if down && (off_xy < t.tolerance || (t.set_down && stalled)) {
             (Phase::Release, site, -1.0)
-        } else if off_xy < 0.01 || (off_xy < 0.03 && low) {
+        } else if off_xy < 0.01 || (off_xy < 0.03 && low) || stalled {
             let goal = if t.set_down {
                 let mut g = shift(t.release_bottom);
                 g[2] = site[2] + t.release_bottom - o.base[2];

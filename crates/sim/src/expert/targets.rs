@@ -99,7 +99,9 @@ impl GoalExpert {
         let set_down = !inside && !held.ball;
         let drop = surface + if held.ball { 0.0 } else { 0.01 };
         let release_bottom = if set_down { surface - 0.005 } else { drop };
-        let carry_bottom = (drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
+        // Picked from inside a drawer or compartment: carried 2 cm above its walls.
+        let walls = super::clearance::rim_top(world, held.lo, held.hi).map_or(0.0, |t| t + 0.02);
+        let carry_bottom = ((drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1)).max(walls);
         Some(PlaceTarget {
             xy,
             release_bottom,
