@@ -181,7 +181,7 @@ pub fn view(
             let perp = [-dir[1], dir[0]];
             let mut fixtures = f32::INFINITY;
             for w in [-0.01, 0.0, 0.01] {
-                for dz in [-0.015, 0.0, 0.02] {
+                for dz in [-0.005, 0.01, 0.025] {
                     let q = [p[0] + w * perp[0], p[1] + w * perp[1], z + dz];
                     fixtures = fixtures.min(fixture_free(q));
                 }
