@@ -8,7 +8,9 @@
 //! site's approach axis at the first observation, which every episode starts from).
 //! Orientation is smooth feedback: the approach axis is turned back to its reference
 //! direction and the fingers are turned across an object's narrow side, with real non-zero
-//! rotation actions.
+//! rotation actions. Position actions are proportional to the error with a boost on small
+//! errors (`BOOST`, capped at `BOOST_CAP`) against the steady error the integral-free OSC
+//! leaves under joint friction and load.
 //!
 //! Skills: pick (top-down; hollow objects by their rim, fingers across the wall; boxes with
 //! the fingers across their narrow side), place on (object, table region, fixture site),
