@@ -8,7 +8,9 @@
 //! site's approach axis at the first observation, which every episode starts from).
 //! Orientation is smooth feedback: the approach axis is turned back to its reference
 //! direction and the fingers are turned across an object's narrow side, with real non-zero
-//! rotation actions.
+//! rotation actions. Position actions are proportional to the error with a boost on small
+//! errors (`BOOST`, capped at `BOOST_CAP`) against the steady error the integral-free OSC
+//! leaves under joint friction and load.
 //!
 //! Skills: pick (top-down; hollow objects by their rim, fingers across the wall; boxes with
 //! the fingers across their narrow side), place on (object, table region, fixture site),
@@ -24,6 +26,7 @@
 //! expert's own ChaCha8 stream; off by default (reference runs).
 
 pub mod articulate;
+pub mod clearance;
 pub mod contact_skills;
 pub mod geometry;
 pub mod pick_place;
@@ -61,6 +64,13 @@ pub enum ExpertError {
 }
 
 const GAIN: f32 = 1.0 / 0.05;
+/// Extra proportional gain on small position errors: the goal is commanded past the target by
+/// `BOOST` times the error, the extra offset saturating at `BOOST_CAP` (m). The OSC has no
+/// integral term, so a constant unmodelled force (joint friction, a held object's weight)
+/// leaves a steady error `e0`; commanding `(1 + BOOST) e` shrinks it to `e0 / (1 + BOOST)`.
+/// A function of the current error only (Markovian).
+const BOOST: f32 = 2.0;
+const BOOST_CAP: f32 = 0.01;
 const ROT_UNIT: f32 = 0.5;
 
 /// The goal-driven expert.
@@ -70,6 +80,7 @@ pub struct GoalExpert {
     geometry: BTreeMap<String, ObjectGeometry>,
     closing_axis: ClosingAxis,
     min_grasp_height: f32,
+    fingertip_reach: f32,
     reference_axis: Option<((usize, f32), [f32; 3])>,
     noise: Option<(Normal<f32>, ChaCha8Rng)>,
     last: Option<(usize, Phase)>,
@@ -103,6 +114,7 @@ impl GoalExpert {
             geometry,
             closing_axis: scene.robot.profile.expert.closing_axis,
             min_grasp_height: scene.robot.profile.expert.min_grasp_height,
+            fingertip_reach: scene.robot.profile.expert.fingertip_reach,
             reference_axis: None,
             noise: None,
             last: None,
@@ -193,7 +205,7 @@ impl GoalExpert {
         };
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
-        let c = |v: f32| (v * GAIN).clamp(-1.0, 1.0);
+        let c = |v: f32| ((v + (BOOST * v).clamp(-BOOST_CAP, BOOST_CAP)) * GAIN).clamp(-1.0, 1.0);
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         self.finish(
             [
@@ -228,8 +240,10 @@ impl GoalExpert {
             closing_yaw: hand.closing_yaw,
             min_grasp_height: self.min_grasp_height,
             reach: hand.open_opening,
+            fingertip_reach: self.fingertip_reach,
         };
-        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles);
+        let free = |p: [f32; 3]| clearance::fixture_distance(world, p, 0.1);
+        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
         let target = self.place_target(world, obs, destination, inside, &view)?;
         self.last_target = Some([
             target.xy[0],

@@ -93,14 +93,22 @@ impl GoalExpert {
                 ([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])], hi[2], 0.02)
             }
         };
-        // Balls roll off when dropped: lowered until they touch.
-        let release_bottom = surface + if held.ball { 0.0 } else { 0.01 };
-        let carry_bottom = (release_bottom + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
+        // Balls roll off when dropped: lowered until they touch. Anything else set down on a
+        // surface is lowered onto it (aiming a little below: contact stops the arm); things
+        // dropped into a container are released 1 cm above its opening.
+        let set_down = !inside && !held.ball;
+        let drop = surface + if held.ball { 0.0 } else { 0.01 };
+        let release_bottom = if set_down { surface - 0.005 } else { drop };
+        // Picked from inside a drawer or compartment: carried 2 cm above its walls.
+        let walls = super::clearance::rim_top(world, held.lo, held.hi).map_or(0.0, |t| t + 0.02);
+        let carry_bottom = ((drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1)).max(walls);
         Some(PlaceTarget {
             xy,
             release_bottom,
             carry_bottom,
             tolerance,
+            set_down,
+            surface,
         })
     }
 }
