@@ -5,7 +5,7 @@
 //! forward / backward / optimizer split of a batch-32 step per adapter; without arguments it
 //! times the fused GRU kernel, the router, and the pieces of a PhaseLoRA inference chunk.
 //! Other modes: `kernels` (the host kernels, ten times), `mask` (the dropout keep-mask) and
-//! `steps:<adapter>` (three plain steps, for `valgrind --tool=callgrind
+//! `steps:<adapter>[:<count>]` (three or `count` plain steps, for `valgrind --tool=callgrind
 //! --toggle-collect='*step_on_batch*'`).
 use burn::tensor::{Device, Tensor};
 use phaselora_policy::adapters::{AdapterCtx, AdapterKind, AdapterSettings};
@@ -81,7 +81,12 @@ fn main() -> anyhow::Result<()> {
         router_timing();
         infer_timing()?;
     }
-    if let Some(kind) = names.first().and_then(|n| n.strip_prefix("steps:")) {
+    if let Some(spec) = names.first().and_then(|n| n.strip_prefix("steps:")) {
+        // `steps:<adapter>[:<count>]` (default 3 steps).
+        let (kind, count) = match spec.split_once(':') {
+            Some((k, n)) => (k, n.parse::<usize>().expect("step count")),
+            None => (spec, 3),
+        };
         // A few plain training steps (for `valgrind --tool=callgrind
         // --toggle-collect='*step_on_batch*'`: instruction counts per function, immune to the
         // timing noise of a shared machine).
@@ -98,7 +103,7 @@ fn main() -> anyhow::Result<()> {
         // Non-zero adaRMS gates (as bench_policy): gradients reach every expert adapter.
         let model = VlaModel::new(&base, 0, &ad).with_random_modulation(0.05, 0);
         let mut tr = Trainer::finetune(model, cfg, tc, &ad)?;
-        for _ in 0..3 {
+        for _ in 0..count {
             tr.step_on_batch(&batch)?;
         }
         let _ = std::fs::remove_dir_all(&tmp);

@@ -38,7 +38,7 @@ pub(crate) fn matmul(
     let last = |v: &View, rows: usize, cols: usize| (rows - 1) * v.rs + (cols - 1) * v.cs;
     assert!(last(&a, m, k) < a.data.len(), "matmul: lhs out of bounds");
     assert!(last(&b, k, n) < b.data.len(), "matmul: rhs out of bounds");
-    let par = if m * n * k >= PARALLEL_MACS {
+    let par = if m * n * k >= PARALLEL_MACS && !super::serial_kernels() {
         Parallelism::Rayon(0)
     } else {
         Parallelism::None

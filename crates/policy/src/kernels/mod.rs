@@ -3,7 +3,8 @@
 //! - [`phaselora_op`] (the PhaseLoRA update `(c ⊙ x A)[B0; B_P; B_E; B_PE]` as one Burn
 //!   backend-extension op with a hand-written backward) over [`phaselora_kernel`];
 //! - [`router_op`] (the router's history projection, conditioning, dropout, GRU input projection
-//!   and recurrence as one op) over [`gru_kernel`];
+//!   and recurrence as one op) over [`gru_kernel`], and [`router_overlap`] (that op run on a
+//!   helper thread beside the prefix transformer, forward and backward);
 //! - `adamw`: the per-parameter host passes (L2 gradient + norm, update) behind
 //!   [`crate::train::optim::AdamW`];
 //! - [`geglu_op`] (the MLPs' `gelu_tanh(g) · u` as one op with a hand-written backward);
@@ -24,6 +25,7 @@ pub(crate) mod host_gemm;
 pub mod phaselora_kernel;
 pub mod phaselora_op;
 pub mod router_op;
+pub mod router_overlap;
 pub(crate) mod simd;
 
 use burn::tensor::Device;
@@ -32,6 +34,20 @@ use std::cell::Cell;
 thread_local! {
     static COMPOSED_ONLY: Cell<bool> = const { Cell::new(false) };
     static FUSED_CALLS: Cell<u64> = const { Cell::new(0) };
+    static SERIAL: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Marks this thread as running the host kernels serially (no rayon parallelism in
+/// `host_gemm` and the GRU's batch chunks): for a helper thread that runs a kernel beside the
+/// main thread's work instead of sharing the rayon pool with it. Results do not change (the
+/// chunk split and summation order are fixed; `gemm` splits only the output).
+pub(crate) fn set_serial_kernels(on: bool) {
+    SERIAL.with(|c| c.set(on));
+}
+
+/// Whether [`set_serial_kernels`] is on for this thread.
+pub(crate) fn serial_kernels() -> bool {
+    SERIAL.with(|c| c.get())
 }
 
 /// How many fused ops this thread has recorded so far (lets tests check which path ran).
@@ -53,11 +69,16 @@ pub fn with_composed_ops<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// [`fused_enabled`] without counting a call.
+pub(crate) fn fused_available(device: &Device) -> bool {
+    crate::util::device::is_flex(device) && !COMPOSED_ONLY.with(|c| c.get())
+}
+
 /// Whether the fused ops run for tensors on `device`: the flex backend, unless
 /// [`with_composed_ops`] is active on this thread.
 /// Counts a fused call when it returns `true`.
 pub(crate) fn fused_enabled(device: &Device) -> bool {
-    let on = crate::util::device::is_flex(device) && !COMPOSED_ONLY.with(|c| c.get());
+    let on = fused_available(device);
     if on {
         FUSED_CALLS.with(|c| c.set(c.get() + 1));
     }

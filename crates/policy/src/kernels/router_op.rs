@@ -7,6 +7,7 @@
 //! It is a Burn backend extension implemented for `Flex` and `Autodiff<Flex>`; on other devices
 //! (`cuda`, `wgpu`) [`fused_last_state`] returns `None` and the caller runs the composed ops.
 
+use super::router_overlap::Slot;
 use crate::kernels::flex_io::{from_host, host};
 use crate::kernels::gru_kernel::input::{self, InputDims, InputParams, InputTape};
 use crate::kernels::gru_kernel::{self, GruDims, GruTape};
@@ -18,13 +19,15 @@ use burn::backend::autodiff::{Autodiff, NodeId};
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Dispatch, Flex, backend_extension};
 use burn::tensor::Tensor;
+use std::cell::RefCell;
 use std::sync::Arc;
 
 /// The fused router recurrence: history features `f: [b, t, F]`, history projection
 /// `p: [F, h]`, `b_p: [h]`, per-sample conditioning `c: [b, h]`, dropout keep-mask `m` (already
 /// scaled; `[b, t, h]`, or `[1, 1, 1]` for none), GRU weights `w_i: [h, 3h]`, `b_i: [3h]`,
 /// `w_h: [h, 3h]`, `b_h: [3h]` → the last hidden state `[b, h]` of the GRU over
-/// `x = m ⊙ (f P + b_p + c)`.
+/// `x = m ⊙ (f P + b_p + c)`. `after` is read by nothing and gets a zero gradient: an ordering
+/// parent (see [`crate::kernels::router_overlap`]).
 #[backend_extension(Flex, Autodiff)]
 pub trait RouterBackend: Backend {
     /// Runs the input side and the recurrence; returns the last hidden state.
@@ -39,6 +42,7 @@ pub trait RouterBackend: Backend {
         b_i: FloatTensor<Self>,
         w_h: FloatTensor<Self>,
         b_h: FloatTensor<Self>,
+        after: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
 }
 
@@ -85,7 +89,7 @@ fn dims_of(inp: &Inputs) -> (InputDims, bool) {
 
 /// What the backward pass needs.
 #[derive(Debug)]
-struct Tape {
+pub(crate) struct Tape {
     d: InputDims,
     f: Vec<f32>,
     p: Vec<f32>,
@@ -111,26 +115,62 @@ impl Tape {
     }
 }
 
-fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
+/// Host copies of the op's inputs (the mask as a dense mask, `None` for none).
+pub(crate) struct HostInputs {
+    pub(crate) d: InputDims,
+    pub(crate) f: Vec<f32>,
+    pub(crate) p: Vec<f32>,
+    pub(crate) b_p: Vec<f32>,
+    pub(crate) c: Vec<f32>,
+    pub(crate) mask: Option<Vec<f32>>,
+    pub(crate) w_i: Vec<f32>,
+    pub(crate) b_i: Vec<f32>,
+    pub(crate) w_h: Vec<f32>,
+    pub(crate) b_h: Vec<f32>,
+}
+
+/// A `[1, 1, 1]` mask is a uniform scale (1 for no dropout), applied as a dense mask.
+pub(crate) fn dense_mask(d: InputDims, dense: bool, m: Vec<f32>) -> Option<Vec<f32>> {
+    if dense {
+        Some(m)
+    } else {
+        let scale = m[0];
+        (scale != 1.0).then(|| vec![scale; d.batch * d.steps * d.hidden])
+    }
+}
+
+fn gather(inp: Inputs) -> HostInputs {
     let (d, dense) = dims_of(&inp);
     let [f, p, b_p, c, m, w_i, b_i, w_h, b_h] = inp;
-    let rows = d.batch * d.steps;
-    // A `[1, 1, 1]` mask is a uniform scale (1 for no dropout), applied as a dense mask.
-    let mask = if dense {
-        Some(host(m))
-    } else {
-        let scale = host(m)[0];
-        (scale != 1.0).then(|| vec![scale; rows * d.hidden])
-    };
-    let (f, p, b_p, c, w_i, b_i, w_h) = (
-        host(f),
-        host(p),
-        host(b_p),
-        host(c),
-        host(w_i),
-        host(b_i),
-        host(w_h),
-    );
+    HostInputs {
+        d,
+        f: host(f),
+        p: host(p),
+        b_p: host(b_p),
+        c: host(c),
+        mask: dense_mask(d, dense, host(m)),
+        w_i: host(w_i),
+        b_i: host(b_i),
+        w_h: host(w_h),
+        b_h: host(b_h),
+    }
+}
+
+/// The input side and the recurrence on host copies: the last hidden state `[b, h]` and, if
+/// `tape`, what the backward pass needs.
+pub(crate) fn compute(hi: HostInputs, tape: bool) -> (Vec<f32>, Option<Tape>) {
+    let HostInputs {
+        d,
+        f,
+        p,
+        b_p,
+        c,
+        mask,
+        w_i,
+        b_i,
+        w_h,
+        b_h,
+    } = hi;
     let prm = InputParams {
         p: &p,
         b_p: &b_p,
@@ -144,9 +184,9 @@ fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
         steps: d.steps,
         hidden: d.hidden,
     };
-    let (h, gru) = gru_kernel::forward(gd, &gx, &w_h, &host(b_h), tape);
+    let (h, gru) = gru_kernel::forward(gd, &gx, &w_h, &b_h, tape);
     (
-        from_host(h, vec![d.batch, d.hidden]),
+        h,
         gru.map(|gru| Tape {
             d,
             f,
@@ -163,6 +203,37 @@ fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
     )
 }
 
+/// A result computed ahead on a helper thread, with the slot its backward pass defers to.
+pub(crate) type Precomputed = (Vec<f32>, Tape, Slot);
+
+thread_local! {
+    /// Set by [`crate::kernels::router_overlap`] right before it records the op on this thread.
+    pub(crate) static PRECOMPUTED: RefCell<Option<Precomputed>> = const { RefCell::new(None) };
+}
+
+/// The op's output and, if `tape`, its tape (with the overlap slot when precomputed).
+type Forward = (FloatTensor<Flex>, Option<(Tape, Option<Slot>)>);
+
+fn run_forward(inp: Inputs, tape: bool) -> Forward {
+    let (h, t, d) = match PRECOMPUTED.with(|s| s.borrow_mut().take()) {
+        Some((h, t, slot)) => {
+            let d = dims_of(&inp).0;
+            assert_eq!(
+                t.d, d,
+                "fused router: the precomputed state has other shapes"
+            );
+            (h, tape.then_some((t, Some(slot))), d)
+        }
+        None => {
+            let hi = gather(inp);
+            let d = hi.d;
+            let (h, t) = compute(hi, tape);
+            (h, t.map(|t| (t, None)), d)
+        }
+    };
+    (from_host(h, vec![d.batch, d.hidden]), t)
+}
+
 impl RouterBackend for Flex {
     fn router_last_state(
         f: FloatTensor<Self>,
@@ -174,48 +245,71 @@ impl RouterBackend for Flex {
         b_i: FloatTensor<Self>,
         w_h: FloatTensor<Self>,
         b_h: FloatTensor<Self>,
+        _after: FloatTensor<Self>,
     ) -> FloatTensor<Self> {
         run_forward([&f, &p, &b_p, &c, &m, &w_i, &b_i, &w_h, &b_h], false).0
     }
 }
 
 #[derive(Clone, Debug)]
-struct Saved(Arc<Tape>);
+struct Saved(Arc<Tape>, Option<Slot>, Vec<usize>);
+
+/// Gradients of the op's first nine inputs (`None` for the features and the mask) with shapes.
+pub(crate) type RouterGrads = [(Option<Vec<f32>>, Vec<usize>); 9];
+
+/// The backward pass on host slices from `∂L/∂h_T` (`dh: [b, h]`).
+pub(crate) fn router_grads(t: &Tape, dh: &[f32]) -> RouterGrads {
+    let d = t.d;
+    let gd = GruDims {
+        batch: d.batch,
+        steps: d.steps,
+        hidden: d.hidden,
+    };
+    let rec = gru_kernel::backward(gd, &t.gru, &t.w_h, dh);
+    let g = input::backward(d, &t.f, &t.params(), t.mask.as_deref(), &t.input, &rec.gx);
+    let (h, g3) = (d.hidden, 3 * d.hidden);
+    [
+        (None, vec![]), // features
+        (Some(g.p), vec![d.features, h]),
+        (Some(g.b_p), vec![h]),
+        (Some(g.c), vec![d.batch, h]),
+        (None, vec![]), // mask
+        (Some(g.w_i), vec![h, g3]),
+        (Some(g.b_i), vec![g3]),
+        (Some(rec.w_h), vec![h, g3]),
+        (Some(rec.b_h), vec![g3]),
+    ]
+}
+
+/// Registers `outs` for the nodes `ids` (those present).
+pub(crate) fn register_grads(grads: &mut Gradients, ids: &[Option<NodeId>], outs: RouterGrads) {
+    for (id, (v, shape)) in ids.iter().zip(outs) {
+        if let (Some(id), Some(v)) = (id, v) {
+            grads.register::<Flex>(*id, from_host(v, shape));
+        }
+    }
+}
 
 #[derive(Debug)]
 struct RouterBackward;
 
-impl Backward<Flex, 9> for RouterBackward {
+impl Backward<Flex, 10> for RouterBackward {
     type State = Saved;
 
-    fn backward(self, ops: Ops<Self::State, 9>, grads: &mut Gradients, _: &mut Checkpointer) {
-        let ids: [Option<NodeId>; 9] = ops.parents.map(|n| n.map(|n| n.id));
-        let dh = grads.consume::<Flex>(&ops.node);
-        let t = &*ops.state.0;
-        let d = t.d;
-        let gd = GruDims {
-            batch: d.batch,
-            steps: d.steps,
-            hidden: d.hidden,
-        };
-        let rec = gru_kernel::backward(gd, &t.gru, &t.w_h, &host(&dh));
-        let g = input::backward(d, &t.f, &t.params(), t.mask.as_deref(), &t.input, &rec.gx);
-        let (h, g3) = (d.hidden, 3 * d.hidden);
-        let outs: [(Option<Vec<f32>>, Vec<usize>); 9] = [
-            (None, vec![]), // features
-            (Some(g.p), vec![d.features, h]),
-            (Some(g.b_p), vec![h]),
-            (Some(g.c), vec![d.batch, h]),
-            (None, vec![]), // mask
-            (Some(g.w_i), vec![h, g3]),
-            (Some(g.b_i), vec![g3]),
-            (Some(rec.w_h), vec![h, g3]),
-            (Some(rec.b_h), vec![g3]),
-        ];
-        for (id, (v, shape)) in ids.into_iter().zip(outs) {
-            if let (Some(id), Some(v)) = (id, v) {
-                grads.register::<Flex>(id, from_host(v, shape));
-            }
+    fn backward(self, ops: Ops<Self::State, 10>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let ids: [Option<NodeId>; 10] = ops.parents.map(|n| n.map(|n| n.id));
+        let dh = host(&grads.consume::<Flex>(&ops.node));
+        let Saved(tape, slot, after_shape) = ops.state;
+        if let Some(id) = ids[9] {
+            // The ordering parent reads nothing: a zero gradient (its backward step runs when the
+            // loss reaches it only through this op, e.g. the router's supervision alone).
+            let n = after_shape.iter().product();
+            grads.register::<Flex>(id, from_host(vec![0.0; n], after_shape));
+        }
+        match slot {
+            // `c` comes from the join op, which runs later: defer the work to a helper thread.
+            Some(slot) if ids[3].is_some() => super::router_overlap::defer(slot, tape, dh, ids),
+            _ => register_grads(grads, &ids[..9], router_grads(&tape, &dh)),
         }
     }
 }
@@ -231,6 +325,7 @@ impl<C: CheckpointStrategy> RouterBackend for Autodiff<Flex, C> {
         b_i: FloatTensor<Self>,
         w_h: FloatTensor<Self>,
         b_h: FloatTensor<Self>,
+        after: FloatTensor<Self>,
     ) -> FloatTensor<Self> {
         let inp = [
             f.primitive(),
@@ -254,13 +349,16 @@ impl<C: CheckpointStrategy> RouterBackend for Autodiff<Flex, C> {
                 b_i.node(),
                 w_h.node(),
                 b_h.node(),
+                after.node(),
             ])
             .compute_bound()
             .stateful()
         {
             OpsKind::Tracked(prep) => {
                 let (h, tape) = run_forward(inp, true);
-                prep.finish(Saved(Arc::new(tape.expect("tape requested"))), h)
+                let (tape, slot) = tape.expect("tape requested");
+                let after_shape = after.primitive().layout().shape().to_vec();
+                prep.finish(Saved(Arc::new(tape), slot, after_shape), h)
             }
             OpsKind::UnTracked(prep) => prep.finish(run_forward(inp, false).0),
         }
@@ -287,6 +385,8 @@ pub struct RouterInputs {
     pub w_h: Tensor<2>,
     /// Its bias `[3h]`.
     pub b_h: Tensor<1>,
+    /// An ordering parent (no gradient; `None`: none), see [`crate::kernels::router_overlap`].
+    pub after: Option<Tensor<4>>,
 }
 
 /// The fused router recurrence (see [`RouterBackend`]), or `None` on devices it is not
@@ -299,6 +399,9 @@ pub fn fused_last_state(r: RouterInputs) -> Option<Tensor<2>> {
     let mask = r
         .mask
         .unwrap_or_else(|| Tensor::<3>::ones([1, 1, 1], &device));
+    let after = r
+        .after
+        .unwrap_or_else(|| Tensor::<4>::zeros([1, 1, 1, 1], &device));
     Some(Tensor::from_dispatch(
         <Dispatch as RouterBackend>::router_last_state(
             r.features.into_dispatch(),
@@ -310,6 +413,7 @@ pub fn fused_last_state(r: RouterInputs) -> Option<Tensor<2>> {
             r.b_i.into_dispatch(),
             r.w_h.into_dispatch(),
             r.b_h.into_dispatch(),
+            after.into_dispatch(),
         ),
     ))
 }

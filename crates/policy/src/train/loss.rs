@@ -13,7 +13,7 @@
 
 use crate::adapters::{Adapter, AdapterCtx, AdapterKind, Route};
 use crate::dataset::TrainBatch;
-use crate::model::descriptors::descriptors;
+use crate::model::descriptors::start_descriptors;
 use crate::model::{PolicyConfig, VlaModel};
 use crate::train::config::{AuxReduction, TrainConfig};
 use crate::util::rng::SeededRng;
@@ -76,6 +76,15 @@ pub fn descriptor_regulariser(model: &VlaModel) -> Option<Tensor<1>> {
         .reduce(|a, b| a + b)
 }
 
+/// Whether [`compute_loss`] runs the router's fused recurrence on a helper thread beside the
+/// prefix transformer (default). `PHASELORA_ROUTER_OVERLAP=0` runs it after the prefix
+/// transformer on the calling thread (the A/B switch of the benchmarks; outputs and gradients are
+/// identical).
+pub fn overlap_router() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var("PHASELORA_ROUTER_OVERLAP").map_or(true, |v| v != "0"))
+}
+
 /// The training loss of a batch (draws noise, τ, dropout and random descriptors from `rng`).
 pub fn compute_loss(
     model: &VlaModel,
@@ -86,8 +95,14 @@ pub fn compute_loss(
 ) -> LossParts {
     let device = batch.actions.device();
     let mut ctx = AdapterCtx::plain(false);
-    let cache = model.encode_prefix(&batch.input, &mut ctx);
-    let desc = descriptors(model, cfg, &cache.embeddings, &batch.input, rng, true);
+    // The router reads only the pre-transformer embeddings: its recurrence runs on a helper
+    // thread while the prefix transformer runs here (same values and gradients).
+    let emb = model.embed_prefix(&batch.input);
+    let pending = start_descriptors(model, cfg, &emb, &batch.input, rng, true, overlap_router());
+    let cache = model.encode_embedded(emb, &batch.input, &mut ctx);
+    // The last prefix layer's keys: the router op's ordering parent, so that its backward runs
+    // on the helper thread during the prefix transformer's (`kernels::router_overlap`).
+    let desc = pending.finish(cache.kv.last().map(|kv| kv.0.clone()));
     let kind = cfg.adapter.as_ref().map(|a| a.kind);
     let reference = cfg
         .adapter

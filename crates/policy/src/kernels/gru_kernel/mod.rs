@@ -219,7 +219,8 @@ fn forward_chunk(
 }
 
 /// Runs the recurrence; returns the last hidden state `[b, h]` and, if `tape`, the activations.
-/// Batch chunks of [`CHUNK`] samples run in parallel.
+/// Batch chunks of [`CHUNK`] samples run in parallel (one after the other on a thread marked by
+/// `kernels::set_serial_kernels`; same results).
 pub fn forward(
     d: GruDims,
     gx: &[f32],
@@ -236,10 +237,12 @@ pub fn forward(
         return (vec![0.0; b * h], tape.then(GruTape::default));
     }
     let isa = isa();
-    let parts: Vec<(Vec<f32>, ChunkTape)> = gx
-        .par_chunks(CHUNK * t * g)
-        .map(|c| forward_chunk(c.len() / (t * g), t, h, c, w_h, b_h, isa))
-        .collect();
+    let run = |c: &[f32]| forward_chunk(c.len() / (t * g), t, h, c, w_h, b_h, isa);
+    let parts: Vec<(Vec<f32>, ChunkTape)> = if crate::kernels::serial_kernels() {
+        gx.chunks(CHUNK * t * g).map(run).collect()
+    } else {
+        gx.par_chunks(CHUNK * t * g).map(run).collect()
+    };
     let mut hs = Vec::with_capacity(b * h);
     let mut chunks = Vec::with_capacity(parts.len());
     for (hc, tc) in parts {
@@ -365,8 +368,9 @@ fn backward_chunk(
     (dw, db)
 }
 
-/// Backpropagation through time from `∂L/∂h_T` (`dh_last: [b, h]`). Chunks run in parallel; their
-/// weight gradients are summed in chunk order.
+/// Backpropagation through time from `∂L/∂h_T` (`dh_last: [b, h]`). Chunks run in parallel (in
+/// turn on a thread marked by `kernels::set_serial_kernels`); their weight gradients are summed
+/// in chunk order.
 pub fn backward(d: GruDims, tape: &GruTape, w_h: &[f32], dh_last: &[f32]) -> GruGrads {
     use rayon::prelude::*;
     let (b, t, h, g) = (d.batch, d.steps, d.hidden, d.gates());
@@ -385,12 +389,22 @@ pub fn backward(d: GruDims, tape: &GruTape, w_h: &[f32], dh_last: &[f32]) -> Gru
         "gru backward: tape shape"
     );
     let isa = isa();
-    let parts: Vec<(Vec<f32>, Vec<f32>)> = dgx
-        .par_chunks_mut(CHUNK * t * g)
-        .zip(dh_last.par_chunks(CHUNK * h))
-        .zip(tape.chunks.par_iter())
-        .map(|((dgx_c, dh_c), tp)| backward_chunk(dh_c.len() / h, t, h, tp, w_h, dh_c, dgx_c, isa))
-        .collect();
+    let run = |((dgx_c, dh_c), tp): ((&mut [f32], &[f32]), &ChunkTape)| {
+        backward_chunk(dh_c.len() / h, t, h, tp, w_h, dh_c, dgx_c, isa)
+    };
+    let parts: Vec<(Vec<f32>, Vec<f32>)> = if crate::kernels::serial_kernels() {
+        dgx.chunks_mut(CHUNK * t * g)
+            .zip(dh_last.chunks(CHUNK * h))
+            .zip(tape.chunks.iter())
+            .map(run)
+            .collect()
+    } else {
+        dgx.par_chunks_mut(CHUNK * t * g)
+            .zip(dh_last.par_chunks(CHUNK * h))
+            .zip(tape.chunks.par_iter())
+            .map(run)
+            .collect()
+    };
     let mut parts = parts.into_iter();
     let (mut dw, mut db) = parts.next().expect("at least one chunk");
     for (w, bb) in parts {
