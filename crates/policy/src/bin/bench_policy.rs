@@ -16,6 +16,7 @@ use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
 use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
+use phaselora_policy::train::loss::with_router_overlap;
 use phaselora_policy::train::{TrainConfig, Trainer};
 use phaselora_policy::util::device::parse_device;
 use std::time::Instant;
@@ -35,7 +36,9 @@ struct Args {
     /// Batch size of the training step.
     #[arg(long, default_value_t = 32)]
     batch_size: usize,
-    /// Comma-separated adapters (default: all, plus the dense pretraining step `pretrain`).
+    /// Comma-separated adapters (default: all, plus the dense pretraining step `pretrain`);
+    /// `<adapter>:no_overlap` adds that adapter with the router run after the prefix transformer
+    /// instead of beside it (`PHASELORA_ROUTER_OVERLAP=0` for one variant, timed in the same rounds).
     #[arg(long)]
     adapters: Option<String>,
     /// Prefix / expert ranks.
@@ -122,13 +125,20 @@ fn main() -> Result<()> {
                 m.with_random_modulation(0.05, 0)
             }
         };
-        let (trainer, cfg) = if name == "pretrain" {
+        // `<adapter>:no_overlap`: the same adapter with the router run after the prefix
+        // transformer on the calling thread (`train::loss::with_router_overlap`), timed in the
+        // same rounds as the default.
+        let (kind_name, overlap) = match name.strip_suffix(":no_overlap") {
+            Some(k) => (k, Some(false)),
+            None => (name.as_str(), None),
+        };
+        let (trainer, cfg) = if kind_name == "pretrain" {
             (
                 Trainer::pretrain(base_cfg.clone(), tc, &ad)?,
                 base_cfg.clone(),
             )
         } else {
-            let kind = AdapterKind::parse(name)
+            let kind = AdapterKind::parse(kind_name)
                 .ok_or_else(|| anyhow::anyhow!("unknown adapter {name}"))?;
             let mut cfg = base_cfg.clone();
             cfg.adapter = Some(AdapterSettings::new(kind, args.vlm_rank, args.expert_rank));
@@ -139,13 +149,23 @@ fn main() -> Result<()> {
         };
         let model = base_model(&plain).attach_adapters(&cfg, 0, &plain);
         let policy = Policy::from_parts(cfg.clone(), model, norm.clone(), tok.clone(), &plain);
-        variants.push((name.clone(), trainer, policy, Vec::new(), Vec::new()));
+        variants.push((
+            name.clone(),
+            trainer,
+            overlap,
+            policy,
+            Vec::new(),
+            Vec::new(),
+        ));
     }
     // Training steps, round-robin over the variants (run 0 is a warm-up).
     for run in 0..=runs {
-        for (_, trainer, _, train_ms, _) in variants.iter_mut() {
+        for (_, trainer, overlap, _, train_ms, _) in variants.iter_mut() {
             let t = Instant::now();
-            trainer.step_on_batch(&batch_ad)?;
+            match overlap {
+                Some(on) => with_router_overlap(*on, || trainer.step_on_batch(&batch_ad))?,
+                None => trainer.step_on_batch(&batch_ad)?,
+            };
             if run > 0 {
                 train_ms.push(t.elapsed().as_secs_f64() * 1e3);
             }
@@ -154,7 +174,7 @@ fn main() -> Result<()> {
     // Inference as in closed-loop control: bursts of consecutive chunks per variant (the first
     // of each burst is a warm-up), round-robin over the variants.
     for _ in 0..runs {
-        for (_, _, policy, _, infer_ms) in variants.iter_mut() {
+        for (_, _, _, policy, _, infer_ms) in variants.iter_mut() {
             policy.reset(0);
             for k in 0..=INFER_BURST {
                 let t = Instant::now();
@@ -170,7 +190,7 @@ fn main() -> Result<()> {
     let lora = variants
         .iter()
         .find(|v| v.0 == "lora")
-        .map(|v| (v.3.clone(), burst_means(&v.4)));
+        .map(|v| (v.4.clone(), burst_means(&v.5)));
     let paired =
         |mine: &[f64], base: &[f64]| median(mine.iter().zip(base).map(|(a, b)| a / b).collect());
     println!(
@@ -178,7 +198,7 @@ fn main() -> Result<()> {
         "adapter", "train step ms", "inference chunk ms", "step / lora", "chunk / lora"
     );
     let mut results = serde_json::Map::new();
-    for (name, _, _, train_ms, infer_ms) in variants {
+    for (name, _, _, _, train_ms, infer_ms) in variants {
         let ratios = lora
             .as_ref()
             .map(|(lt, li)| (paired(&train_ms, lt), paired(&burst_means(&infer_ms), li)));

@@ -82,7 +82,26 @@ pub fn descriptor_regulariser(model: &VlaModel) -> Option<Tensor<1>> {
 /// identical).
 pub fn overlap_router() -> bool {
     static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *ON.get_or_init(|| std::env::var("PHASELORA_ROUTER_OVERLAP").map_or(true, |v| v != "0"))
+    OVERLAP_OVERRIDE.with(|o| o.get()).unwrap_or_else(|| {
+        *ON.get_or_init(|| std::env::var("PHASELORA_ROUTER_OVERLAP").map_or(true, |v| v != "0"))
+    })
+}
+
+thread_local! {
+    static OVERLAP_OVERRIDE: std::cell::Cell<Option<bool>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with [`overlap_router`] set to `on` on this thread (the in-process A/B of
+/// `bench_policy`'s `<adapter>:no_overlap` variants); the previous setting is restored after.
+pub fn with_router_overlap<R>(on: bool, f: impl FnOnce() -> R) -> R {
+    struct Restore(Option<bool>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            OVERLAP_OVERRIDE.with(|o| o.set(self.0));
+        }
+    }
+    let _restore = Restore(OVERLAP_OVERRIDE.with(|o| o.replace(Some(on))));
+    f()
 }
 
 /// The training loss of a batch (draws noise, τ, dropout and random descriptors from `rng`).
