@@ -49,7 +49,7 @@ pub(crate) struct Deferred {
 enum Work {
     Running(JoinHandle<RouterGrads>),
     /// Computed in place (no thread could be started).
-    Done(RouterGrads),
+    Done(Box<RouterGrads>),
 }
 
 impl std::fmt::Debug for Deferred {
@@ -79,7 +79,7 @@ pub(crate) fn defer(slot: Slot, tape: Arc<Tape>, dh: Vec<f32>, ids: [Option<Node
         let (t, g) = (tape.clone(), dh.clone());
         match helper(move || router_grads(&t, &g)) {
             Ok(job) => Work::Running(job),
-            Err(_) => Work::Done(router_grads(&tape, &dh)),
+            Err(_) => Work::Done(Box::new(router_grads(&tape, &dh))),
         }
     };
     *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(Deferred { work, ids });
@@ -116,7 +116,7 @@ impl Backward<Flex, 1> for JoinBackward {
         };
         let outs = match work {
             Work::Running(job) => job.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
-            Work::Done(outs) => outs,
+            Work::Done(outs) => *outs,
         };
         DEFERRED_RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         // `c`'s gradient goes to the producer of the join's input.
@@ -152,14 +152,16 @@ fn join(c: Tensor<2>, slot: &Slot) -> Tensor<2> {
 /// The fused router op started on a helper thread ([`start_last_state`]).
 pub struct PendingLastState {
     job: JoinHandle<(Vec<f32>, Tape)>,
-    inputs: RouterInputs,
+    inputs: Box<RouterInputs>,
+    /// `c` before the join op (what the composed fallback must read).
+    raw_c: Tensor<2>,
     slot: Slot,
 }
 
 /// Starts the fused op's host computation for `r` on a helper thread. `Err(r)` where the fused
 /// op does not run for these tensors (other devices, [`super::with_composed_ops`]) or no thread
 /// could be started; the caller then runs [`fused_last_state`] or the composed ops as usual.
-pub fn start_last_state(mut r: RouterInputs) -> Result<PendingLastState, RouterInputs> {
+pub fn start_last_state(mut r: Box<RouterInputs>) -> Result<PendingLastState, Box<RouterInputs>> {
     if !super::fused_available(&r.features.device()) {
         return Err(r);
     }
@@ -194,10 +196,12 @@ pub fn start_last_state(mut r: RouterInputs) -> Result<PendingLastState, RouterI
     match job {
         Ok(job) => {
             let slot = Slot::default();
-            r.c = join(r.c, &slot);
+            let raw_c = r.c.clone();
+            r.c = join(r.c.clone(), &slot);
             Ok(PendingLastState {
                 job,
                 inputs: r,
+                raw_c,
                 slot,
             })
         }
@@ -209,18 +213,19 @@ impl PendingLastState {
     /// Waits for the helper thread and records the op, with `after` as its ordering parent
     /// (see the module doc; `None`: none). `Err` with the inputs if the fused path was switched
     /// off since (the caller runs the composed ops).
-    pub fn finish(self, after: Option<Tensor<4>>) -> Result<Tensor<2>, RouterInputs> {
+    pub fn finish(self, after: Option<Tensor<4>>) -> Result<Tensor<2>, Box<RouterInputs>> {
         let (h, tape) = self
             .job
             .join()
             .unwrap_or_else(|e| std::panic::resume_unwind(e));
         let mut inputs = self.inputs;
         if !super::fused_available(&inputs.features.device()) {
+            inputs.c = self.raw_c;
             return Err(inputs);
         }
         inputs.after = after;
         PRECOMPUTED.with(|s| *s.borrow_mut() = Some((h, tape, self.slot)));
-        let out = fused_last_state(inputs);
+        let out = fused_last_state(*inputs);
         // Taken by the op; cleared all the same so that no later op can read it.
         PRECOMPUTED.with(|s| s.borrow_mut().take());
         Ok(out.expect("fused router: the fused path is available (checked)"))

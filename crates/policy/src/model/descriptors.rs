@@ -20,7 +20,9 @@ pub fn descriptors(
     start_descriptors(model, cfg, embeddings, input, rng, train, false).finish(None)
 }
 
-/// Descriptors begun by [`start_descriptors`].
+/// Descriptors begun by [`start_descriptors`] (one value per training step, on the stack: the
+/// variants' sizes do not matter).
+#[allow(clippy::large_enum_variant)]
 pub enum PendingDescriptors<'a> {
     /// Already computed (or none).
     Ready(Option<(RouterOutput, bool)>),
@@ -58,6 +60,7 @@ pub fn start_descriptors<'a>(
     }
 }
 
+#[allow(clippy::large_enum_variant)]
 enum Started<'a> {
     Random((RouterOutput, bool)),
     Router(RouterStarted<'a>),
