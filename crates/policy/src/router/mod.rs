@@ -9,13 +9,15 @@
 //! `Δ²a_0 = Δ²a_1 = 0`). Fusion: `x_k = action_proj(f_k) + SiLU(prefix_proj(pool) [+ state_proj(s)])`,
 //! dropout 0.1 in training, a 1-layer GRU, and two sigmoid heads read at the last step.
 
+mod pass;
 pub mod weak_targets;
 
-use crate::model::layers::{dense, sigmoid_fast};
+pub use pass::RouterStarted;
+
+use crate::model::layers::dense;
 use crate::util::rng::SeededRng;
 use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::activation::silu;
 use burn::tensor::{Device, Tensor};
 use std::collections::VecDeque;
 
@@ -248,60 +250,6 @@ impl Router {
         dropout: Option<Tensor<3>>,
     ) -> RouterOutput {
         self.run(pool, state, features, dropout, false)
-    }
-
-    fn run(
-        &self,
-        pool: Tensor<2>,
-        state: Option<Tensor<2>>,
-        features: Tensor<3>,
-        dropout: Option<Tensor<3>>,
-        allow_fused: bool,
-    ) -> RouterOutput {
-        let mut c = self.prefix_proj.forward(pool);
-        if let (Some(sp), Some(s)) = (&self.state_proj, state) {
-            c = c + sp.forward(s);
-        }
-        let c = silu(c);
-        let [b, hdim] = c.dims();
-        let biases = (
-            &self.action_proj.bias,
-            &self.gru.input.bias,
-            &self.gru.hidden.bias,
-        );
-        let fused = match biases {
-            (Some(b_p), Some(b_i), Some(b_h)) if allow_fused => {
-                crate::kernels::router_op::fused_last_state(
-                    crate::kernels::router_op::RouterInputs {
-                        features: features.clone(),
-                        p: self.action_proj.weight.val(),
-                        b_p: b_p.val(),
-                        c: c.clone(),
-                        mask: dropout.clone(),
-                        w_i: self.gru.input.weight.val(),
-                        b_i: b_i.val(),
-                        w_h: self.gru.hidden.weight.val(),
-                        b_h: b_h.val(),
-                    },
-                )
-            }
-            _ => None,
-        };
-        let h = fused.unwrap_or_else(|| {
-            let mut x = self.action_proj.forward(features) + c.reshape([b, 1, hdim]);
-            if let Some(m) = dropout {
-                x = x.mul(m);
-            }
-            self.gru.last_state(x)
-        });
-        let p_logit = self.p_head.forward(h.clone()).reshape([b]);
-        let e_logit = self.e_head.forward(h).reshape([b]);
-        RouterOutput {
-            p: sigmoid_fast(p_logit.clone()),
-            e: sigmoid_fast(e_logit.clone()),
-            p_logit,
-            e_logit,
-        }
     }
 }
 
