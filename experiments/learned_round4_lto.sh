@@ -45,10 +45,10 @@ stage() { # name, then the train arguments
   timed "$name" $bin/train "$@" --out "$dir" $resume
   touch "$dir/DONE"
 }
-evaluate() { # name, policy, episodes
+evaluate() { # name, policy, episodes, first seed (default: the held-out 100)
   local f=$OUT/$1.jsonl
   if [ ! -f "$f" ]; then
-    timed "$1" $bin/rollout --scene "$target_scene" --episodes "$3" --seed 100 --policy "$2" --json > "$f.tmp"
+    timed "$1" $bin/rollout --scene "$target_scene" --episodes "$3" --seed "${4:-100}" --policy "$2" --json > "$f.tmp"
     mv "$f.tmp" "$f"
   fi
   echo "$1: $(grep -c '"success":true' "$f")/$3"
@@ -88,3 +88,12 @@ evaluate eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES"
 stage ft_lora_piper finetune --data runs/demos/piper_clean --base "$OUT/pretrain/checkpoint" \
     --adapter lora --steps "$FT_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
 evaluate eval_lora_piper "$OUT/ft_lora_piper/checkpoint" "$EVAL_EPISODES"
+# Diagnostics: the fine-tune on 20 of its own fine-tuning layouts (fit, not generalisation),
+# and a longer LoRA fine-tune (LONG_STEPS, its own cosine horizon; 0 skips it).
+LONG_STEPS=${LONG_STEPS:-3000}
+evaluate eval_lora_piper_seeds5000-5019 "$OUT/ft_lora_piper/checkpoint" 20 5000
+if [ "$LONG_STEPS" -gt 0 ]; then
+  stage "ft_lora_piper_$LONG_STEPS" finetune --data runs/demos/piper_clean --base "$OUT/pretrain/checkpoint" \
+      --adapter lora --steps "$LONG_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
+  evaluate "eval_lora_piper_$LONG_STEPS" "$OUT/ft_lora_piper_$LONG_STEPS/checkpoint" "$EVAL_EPISODES"
+fi
