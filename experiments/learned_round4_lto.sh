@@ -96,4 +96,5 @@ if [ "$LONG_STEPS" -gt 0 ]; then
   stage "ft_lora_piper_$LONG_STEPS" finetune --data runs/demos/piper_clean --base "$OUT/pretrain/checkpoint" \
       --adapter lora --steps "$LONG_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
   evaluate "eval_lora_piper_$LONG_STEPS" "$OUT/ft_lora_piper_$LONG_STEPS/checkpoint" "$EVAL_EPISODES"
+  evaluate "eval_lora_piper_${LONG_STEPS}_seeds5000-5019" "$OUT/ft_lora_piper_$LONG_STEPS/checkpoint" 20 5000
 fi
