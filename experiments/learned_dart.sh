@@ -29,13 +29,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 EVAL_FLAGS=${EVAL_FLAGS:-}
 bin=target/release
 mkdir -p "$OUT"
-timed() { # stage name, then the command
-  local name=$1; shift
-  local start; start=$(date +%s)
-  /usr/bin/time -f "%U %S" -o "$OUT/.time_$name" "$@"
-  read -r u s < "$OUT/.time_$name"
-  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/cpu.tsv"
-}
+. "$(dirname "$0")/lib/stages.sh"
 noise_args="--action-noise $AN --rotation-noise $RN --noise-corr $NC"
 collect() { # name, then collect args
   local d=runs/demos/$1; shift
@@ -45,16 +39,6 @@ collect() { # name, then collect args
     mv "$d.tmp" "$d"
   fi
 }
-stage() { # name, then the train arguments
-  local name=$1; shift
-  local dir="$OUT/$name"
-  if [ -f "$dir/DONE" ]; then echo "[$name] done"; return; fi
-  local resume=""
-  [ -d "$dir/checkpoint" ] && resume="--resume"
-  timed "$name" $bin/train "$@" --out "$dir" $resume
-  touch "$dir/DONE"
-}
-scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
 collect "pretrain_$TAG" --scene scenes/libero_spatial_0.toml --scene scenes/piper_red_cube.toml --episodes 40 --seed 1000
 stage pretrain pretrain --data "runs/demos/pretrain_$TAG" --preset small $PRE_FLAGS --steps "$PRE_STEPS" --lr 5e-4 \
     --warmup 200 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS

@@ -24,6 +24,8 @@ collect() { # name, then collect args
 collect pretrain --scene scenes/libero_spatial_0.toml --scene scenes/piper_red_cube.toml --episodes 40 --seed 1000
 collect spatial --scene scenes/libero_spatial_0.toml --episodes 50 --seed 5000
 collect piper --scene scenes/piper_red_cube.toml --episodes 50 --seed 5000
+# The shared helpers (stage, scene_of); this script keeps its own `timed` (defined after them).
+. "$(dirname "$0")/lib/stages.sh"
 timed() { # stage name, then the command
   local name=$1; shift
   local start; start=$(date +%s)
@@ -31,22 +33,12 @@ timed() { # stage name, then the command
   read -r u s < "$OUT/.time_$name"
   printf '%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" >> "$OUT/cpu.tsv"
 }
-stage() { # name, then the train arguments
-  local name=$1; shift
-  local dir="$OUT/$name"
-  if [ -f "$dir/DONE" ]; then echo "[$name] done"; return; fi
-  local resume=""
-  [ -d "$dir/checkpoint" ] && resume="--resume"
-  timed "$name" $bin/train "$@" --out "$dir" $resume
-  touch "$dir/DONE"
-}
 stage pretrain pretrain --data runs/demos/pretrain --preset small $PRE_FLAGS --steps "$PRE_STEPS" --lr 5e-4 \
     --warmup 200 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
 for task in spatial piper; do
   stage "ft_${ADAPTER}_$task" finetune --data "runs/demos/$task" --base "$OUT/pretrain/checkpoint" --adapter "$ADAPTER" \
       --steps "$FT_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
 done
-scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
 for task in spatial piper; do
   scene=$(scene_of $task)
   f="$OUT/eval_${ADAPTER}_$task.jsonl"

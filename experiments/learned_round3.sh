@@ -25,23 +25,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 EVAL_FLAGS=${EVAL_FLAGS:-}
 bin=target/release
 mkdir -p "$OUT"
-timed() { # stage name, then the command
-  local name=$1; shift
-  local start; start=$(date +%s)
-  /usr/bin/time -f "%U %S" -o "$OUT/.time_$name" "$@"
-  read -r u s < "$OUT/.time_$name"
-  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/cpu.tsv"
-}
-stage() { # name, then the train arguments
-  local name=$1; shift
-  local dir="$OUT/$name"
-  if [ -f "$dir/DONE" ]; then echo "[$name] done"; return; fi
-  local resume=""
-  [ -d "$dir/checkpoint" ] && resume="--resume"
-  timed "$name" $bin/train "$@" --out "$dir" $resume
-  touch "$dir/DONE"
-}
-scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
+. "$(dirname "$0")/lib/stages.sh"
 # Pretraining set: a copy of round 2's clean set, then `collect` appends the extra episodes.
 if [ ! -d "$PRE_DATA" ]; then
   [ -d runs/demos/pretrain_clean ] || { echo "run experiments/learned_dart.sh (clean) first"; exit 1; }

@@ -29,22 +29,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 bin=target/release
 target_scene=scenes/piper_red_cube.toml
 mkdir -p "$OUT"
-timed() { # stage name, then the command
-  local name=$1; shift
-  local start; start=$(date +%s)
-  /usr/bin/time -f "%U %S" -o "$OUT/.time_$name" "$@"
-  read -r u s < "$OUT/.time_$name"
-  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/cpu.tsv"
-}
-stage() { # name, then the train arguments
-  local name=$1; shift
-  local dir="$OUT/$name"
-  if [ -f "$dir/DONE" ]; then echo "[$name] done"; return; fi
-  local resume=""
-  [ -d "$dir/checkpoint" ] && resume="--resume"
-  timed "$name" $bin/train "$@" --out "$dir" $resume
-  touch "$dir/DONE"
-}
+. "$(dirname "$0")/lib/stages.sh"
 evaluate() { # name, policy, episodes, first seed (default: the held-out 100)
   local f=$OUT/$1.jsonl
   if [ ! -f "$f" ]; then

@@ -48,17 +48,7 @@ pub fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Option<Vec<V
         let Ok((verts, tris)) = try_convex_hull(&subset) else {
             return Some(full);
         };
-        let faces: Vec<[Vector; 3]> = tris
-            .iter()
-            .map(|t| {
-                [
-                    verts[t[0] as usize],
-                    verts[t[1] as usize],
-                    verts[t[2] as usize],
-                ]
-            })
-            .collect();
-        let inside = verts.iter().copied().sum::<Vector>() / verts.len() as f32;
+        let (faces, inside) = hull_faces(&verts, &tris);
         // Per face, the vertex farthest outside among those nearest to that face; all of
         // them join the subset (as in quickhull: a few rounds instead of one per vertex).
         // The subset only grows, so its hull only grows: a vertex within the tolerance once
@@ -83,6 +73,22 @@ pub fn simplified_hull_points(points: &[Vector], tolerance: f32) -> Option<Vec<V
             return Some(verts);
         }
     }
+}
+
+/// The triangles of a hull as vertex triples, and its vertex centroid (a point inside it).
+fn hull_faces(verts: &[Vector], tris: &[[u32; 3]]) -> (Vec<[Vector; 3]>, Vector) {
+    let faces = tris
+        .iter()
+        .map(|t| {
+            [
+                verts[t[0] as usize],
+                verts[t[1] as usize],
+                verts[t[2] as usize],
+            ]
+        })
+        .collect();
+    let inside = verts.iter().copied().sum::<Vector>() / verts.len() as f32;
+    (faces, inside)
 }
 
 /// Distance (m) from `p` to the convex polytope bounded by `faces` and the nearest face, or
@@ -165,17 +171,7 @@ mod tests {
             let (full, _) = try_convex_hull(&points).unwrap();
             let reduced = simplified_hull_points(&points, HULL_TOLERANCE).unwrap();
             let (verts, tris) = try_convex_hull(&reduced).unwrap();
-            let faces: Vec<[Vector; 3]> = tris
-                .iter()
-                .map(|t| {
-                    [
-                        verts[t[0] as usize],
-                        verts[t[1] as usize],
-                        verts[t[2] as usize],
-                    ]
-                })
-                .collect();
-            let inside = verts.iter().copied().sum::<Vector>() / verts.len() as f32;
+            let (faces, inside) = hull_faces(&verts, &tris);
             let worst = full
                 .iter()
                 .filter_map(|p| distance_to_hull(*p, &faces, inside))

@@ -1,0 +1,20 @@
+# Shared helpers of the experiments/*.sh pipelines (sourced; they read $OUT and $bin).
+# timed NAME CMD...: runs CMD, appends "NAME<TAB>CPU-s<TAB>wall-s<TAB>loadavg" to $OUT/cpu.tsv.
+timed() { # stage name, then the command
+  local name=$1; shift
+  local start; start=$(date +%s)
+  /usr/bin/time -f "%U %S" -o "$OUT/.time_$name" "$@"
+  read -r u s < "$OUT/.time_$name"
+  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/cpu.tsv"
+}
+# stage NAME TRAIN-ARGS...: one resumable `train` run into $OUT/NAME (skipped once DONE exists).
+stage() { # name, then the train arguments
+  local name=$1; shift
+  local dir="$OUT/$name"
+  if [ -f "$dir/DONE" ]; then echo "[$name] done"; return; fi
+  local resume=""
+  [ -d "$dir/checkpoint" ] && resume="--resume"
+  timed "$name" $bin/train "$@" --out "$dir" $resume
+  touch "$dir/DONE"
+}
+scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
