@@ -66,22 +66,13 @@ fn main() -> anyhow::Result<()> {
         env.step(&a)?;
         let ms = t.elapsed().as_secs_f64() * 1e3;
         let w = env.world().expect("reset");
-        let awake = w
-            .bodies()
-            .iter()
-            .filter(|(_, b)| b.is_dynamic() && !b.is_sleeping())
-            .count();
-        let np = w.narrow_phase();
-        let pairs = np.contact_pairs().count();
-        let touching = np
-            .contact_pairs()
-            .filter(|p| p.has_any_active_contact())
-            .count();
-        let points: usize = np
-            .contact_pairs()
-            .flat_map(|p| p.manifolds())
-            .map(|m| m.data.solver_contacts.len())
-            .sum();
+        let st = w.contact_stats();
+        let (awake, pairs, touching, points) = (
+            st.dynamic - st.asleep,
+            st.pairs,
+            st.touching,
+            st.solver_contacts,
+        );
         let fastest = w
             .objects()
             .iter()

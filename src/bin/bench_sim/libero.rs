@@ -101,22 +101,8 @@ fn owner(w: &World, c: phaselora_sim::rapier3d::prelude::ColliderHandle) -> Stri
 }
 
 fn print_stats(name: &str, w: &World) {
-    let dynamic = w.bodies().iter().filter(|(_, b)| b.is_dynamic()).count();
-    let asleep = w
-        .bodies()
-        .iter()
-        .filter(|(_, b)| b.is_dynamic() && b.is_sleeping())
-        .count();
+    let st = w.contact_stats();
     let np = w.narrow_phase();
-    let touching = np
-        .contact_pairs()
-        .filter(|p| p.has_any_active_contact())
-        .count();
-    let points: usize = np
-        .contact_pairs()
-        .flat_map(|p| p.manifolds())
-        .map(|m| m.data.solver_contacts.len())
-        .sum();
     let mut by_owner = BTreeMap::<String, usize>::new();
     for p in np.contact_pairs() {
         let (mut a, mut b) = (owner(w, p.collider1), owner(w, p.collider2));
@@ -126,9 +112,13 @@ fn print_stats(name: &str, w: &World) {
         *by_owner.entry(format!("{a} / {b}")).or_default() += 1;
     }
     eprintln!(
-        "  {name}: {} colliders, {dynamic} dynamic bodies ({asleep} asleep), {} contact pairs ({touching} touching, {points} solver contacts); pairs by owner: {by_owner:?}",
+        "  {name}: {} colliders, {} dynamic bodies ({} asleep), {} contact pairs ({} touching, {} solver contacts); pairs by owner: {by_owner:?}",
         w.colliders().len(),
-        np.contact_pairs().count(),
+        st.dynamic,
+        st.asleep,
+        st.pairs,
+        st.touching,
+        st.solver_contacts,
     );
 }
 

@@ -15,6 +15,7 @@ pub use articulated::PartBody;
 pub(crate) use build::ROBOT_GROUP;
 pub use init_state::{InitState, InitStates, StatePose};
 pub(crate) use shapes::rotation_wxyz;
+pub use tools::ContactStats;
 
 use crate::controller::{GripperController, OscConfig, OscPose};
 use crate::error::SimError;

@@ -5,7 +5,46 @@ use super::World;
 use crate::visual::{VisualShape, collider_color};
 use rapier3d::prelude::*;
 
+/// Counts of the simulation's current work (for profiling tools; [`World::contact_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ContactStats {
+    /// Dynamic bodies (objects, fixture parts and robot links).
+    pub dynamic: usize,
+    /// Dynamic bodies asleep.
+    pub asleep: usize,
+    /// Contact pairs in the narrow phase (AABBs overlapping within the prediction distance).
+    pub pairs: usize,
+    /// Pairs with at least one active contact.
+    pub touching: usize,
+    /// Solver contacts over all manifolds.
+    pub solver_contacts: usize,
+}
+
 impl World {
+    /// Body and contact counts after the last step.
+    pub fn contact_stats(&self) -> ContactStats {
+        let (mut dynamic, mut asleep) = (0, 0);
+        for (_, b) in self.phys.bodies.iter().filter(|(_, b)| b.is_dynamic()) {
+            dynamic += 1;
+            asleep += usize::from(b.is_sleeping());
+        }
+        let np = &self.phys.narrow_phase;
+        ContactStats {
+            dynamic,
+            asleep,
+            pairs: np.contact_pairs().count(),
+            touching: np
+                .contact_pairs()
+                .filter(|p| p.has_any_active_contact())
+                .count(),
+            solver_contacts: np
+                .contact_pairs()
+                .flat_map(|p| p.manifolds())
+                .map(|m| m.data.solver_contacts.len())
+                .sum(),
+        }
+    }
+
     /// Teleports an object (pose of its bottom centre, world frame) and zeroes its velocity,
     /// as LIBERO's `set_init_state` does. Returns false for an unknown name.
     pub fn set_object_pose(&mut self, name: &str, pose: Pose) -> bool {
