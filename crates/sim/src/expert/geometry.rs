@@ -87,6 +87,9 @@ pub struct ObjectGeometry {
     pub wall: f32,
     /// A ball: grasped at its equator, where it is widest.
     pub ball: bool,
+    /// A single box primitive: its faces are flat, so the fingers are squared to them even
+    /// when its footprint is square (where [`Self::narrow_side`] gives `None`).
+    pub boxy: bool,
 }
 
 impl ObjectGeometry {
@@ -126,6 +129,7 @@ impl ObjectGeometry {
                     hollow: true,
                     wall: *wall,
                     ball: false,
+                    boxy: false,
                 };
             }
         };
@@ -148,11 +152,13 @@ impl ObjectGeometry {
         });
         let hollow = geoms.len() > 3 && !covers_centre && height < 2.0 * half_w;
         let ball = geoms.len() == 1 && geoms[0].kind == GeomKind::Sphere;
+        let boxy = geoms.len() == 1 && geoms[0].kind == GeomKind::Box;
         Self {
             points,
             hollow,
             wall: 0.008,
             ball,
+            boxy,
         }
     }
 
@@ -194,6 +200,26 @@ impl ObjectGeometry {
         cands.sort_by(|a, b| a.1.total_cmp(&b.1));
         let (narrow, wide) = (cands[0], cands[cands.len() - 1]);
         (wide.1 > 1.15 * narrow.1).then_some(narrow)
+    }
+
+    /// For a [`boxy`](Self::boxy) object standing upright: the horizontal normal (unit, world)
+    /// of one of its side faces and its narrower horizontal extent (m). Any of the four side
+    /// normals is as good for a square footprint; the caller picks the nearest modulo 90 deg.
+    pub fn side_face(&self, quat: [f32; 4]) -> Option<([f32; 2], f32)> {
+        if !self.boxy {
+            return None;
+        }
+        let (lo, hi) = bounds(self.points.iter().copied());
+        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let mut cands = (0..3).filter_map(|i| {
+            let mut e = [0.0; 3];
+            e[i] = 1.0;
+            let d = rotate(quat, e);
+            let h = d[0].hypot(d[1]);
+            (h > 0.7).then(|| ([d[0] / h, d[1] / h], ext[i]))
+        });
+        let (first, second) = (cands.next()?, cands.next()?);
+        Some((first.0, first.1.min(second.1)))
     }
 }
 
@@ -245,5 +271,28 @@ mod tests {
         );
         let (lo, hi) = g.world_bounds([1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]);
         assert!((lo[0] - 0.98).abs() < 1e-6 && (hi[2] - 0.05).abs() < 1e-6);
+    }
+
+    #[test]
+    fn square_boxes_have_side_faces_round_objects_none() {
+        let spec = |shape: &str| -> ObjectSpec {
+            toml::from_str(&format!(
+                "name = \"o\"\nshape = {shape}\nmass = 0.05\ncolor = [0.5, 0.5, 0.5]"
+            ))
+            .expect("object")
+        };
+        let cube = ObjectGeometry::of(&spec("{ type = \"box\", size = [0.04, 0.04, 0.04] }"));
+        // Yawed by 30 deg about z: no narrow side (square), but a side face at 30 or 120 deg.
+        let (s, c) = (15f32.to_radians().sin(), 15f32.to_radians().cos());
+        let q = [0.0, 0.0, s, c];
+        assert!(cube.narrow_side(q).is_none());
+        let (d, w) = cube.side_face(q).expect("a box has side faces");
+        let yaw = d[1].atan2(d[0]).to_degrees();
+        let off = crate::scripted::wrap(yaw - 30.0, 90.0);
+        assert!(off.abs() < 1e-3 && (w - 0.04).abs() < 1e-6, "{yaw} {w}");
+        let can = ObjectGeometry::of(&spec(
+            "{ type = \"cylinder\", radius = 0.03, height = 0.1 }",
+        ));
+        assert!(can.side_face(q).is_none() && can.narrow_side(q).is_none());
     }
 }

@@ -218,11 +218,16 @@ pub fn view(
             (0.5 * height).min(0.02)
         };
         let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
-        let yaw = match geometry.narrow_side(quat) {
-            Some((d, _)) => {
+        let yaw = match (geometry.narrow_side(quat), geometry.side_face(quat)) {
+            (Some((d, _)), _) => {
                 crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI)
             }
-            None => 0.0,
+            // A square box: close across the pair of faces nearest the current closing
+            // direction (a 90 deg period), never across its corners.
+            (None, Some((d, _))) => {
+                crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::FRAC_PI_2)
+            }
+            (None, None) => 0.0,
         };
         ([c[0], c[1], z], yaw)
     };
@@ -231,9 +236,9 @@ pub fn view(
     let half = if geometry.hollow {
         geometry.wall
     } else {
-        match geometry.narrow_side(quat) {
-            Some((_, w)) => 0.5 * w,
-            None => 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])),
+        match (geometry.narrow_side(quat), geometry.side_face(quat)) {
+            (Some((_, w)), _) | (None, Some((_, w))) => 0.5 * w,
+            (None, None) => 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])),
         }
     };
     ObjectView {
