@@ -8,18 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=target/release
 M=${M:-0.1}
-scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
-timed() { # out dir, stage name, then the command
-  local out=$1 name=$2; shift 2
-  local start; start=$(date +%s)
-  /usr/bin/time -f "%U %S" -o "$out/.time_$name" "$@"
-  read -r u s < "$out/.time_$name"
-  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$out/cpu.tsv"
-}
+. experiments/lib/stages.sh # (the script has cd-ed to the repository root)
 evaluate() { # out dir, task, run tag (e.g. _long), extra rollout flags, file name
   local out=$1 task=$2 tag=$3 flags=$4 name=$5
   [ -f "$out/$name.jsonl" ] && return
-  timed "$out" "$name" $bin/rollout --scene "$(scene_of "$task")" --episodes 50 --seed 100 \
+  timed_in "$out" "$name" $bin/rollout --scene "$(scene_of "$task")" --episodes 50 --seed 100 \
       --policy "$out/ft_lora_$task$tag/checkpoint" --json $flags > "$out/$name.jsonl.tmp"
   mv "$out/$name.jsonl.tmp" "$out/$name.jsonl"
   echo "$out $name: $(grep -c '"success":true' "$out/$name.jsonl")/50"
@@ -34,7 +27,7 @@ for task in ${LONG_TASKS:-piper spatial}; do
   run=$out/ft_lora_${task}_long
   if [ ! -f "$run/DONE" ]; then
     resume=""; [ -d "$run/checkpoint" ] && resume="--resume"
-    timed $out ft_lora_${task}_long $bin/train finetune --data runs/demos/${task}_clean --base $out/pretrain/checkpoint \
+    timed_in $out ft_lora_${task}_long $bin/train finetune --data runs/demos/${task}_clean --base $out/pretrain/checkpoint \
         --adapter lora --steps 1500 --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 --schedule cosine \
         --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0 --out "$run" $resume
     touch "$run/DONE"

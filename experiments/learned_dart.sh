@@ -29,7 +29,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 EVAL_FLAGS=${EVAL_FLAGS:-}
 bin=target/release
 mkdir -p "$OUT"
-. "$(dirname "$0")/lib/stages.sh"
+. experiments/lib/stages.sh # (the script has cd-ed to the repository root)
 noise_args="--action-noise $AN --rotation-noise $RN --noise-corr $NC"
 collect() { # name, then collect args
   local d=runs/demos/$1; shift

@@ -25,7 +25,7 @@ collect pretrain --scene scenes/libero_spatial_0.toml --scene scenes/piper_red_c
 collect spatial --scene scenes/libero_spatial_0.toml --episodes 50 --seed 5000
 collect piper --scene scenes/piper_red_cube.toml --episodes 50 --seed 5000
 # The shared helpers (stage, scene_of); this script keeps its own `timed` (defined after them).
-. "$(dirname "$0")/lib/stages.sh"
+. experiments/lib/stages.sh # (the script has cd-ed to the repository root)
 timed() { # stage name, then the command
   local name=$1; shift
   local start; start=$(date +%s)

@@ -25,7 +25,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 EVAL_FLAGS=${EVAL_FLAGS:-}
 bin=target/release
 mkdir -p "$OUT"
-. "$(dirname "$0")/lib/stages.sh"
+. experiments/lib/stages.sh # (the script has cd-ed to the repository root)
 # Pretraining set: a copy of round 2's clean set, then `collect` appends the extra episodes.
 if [ ! -d "$PRE_DATA" ]; then
   [ -d runs/demos/pretrain_clean ] || { echo "run experiments/learned_dart.sh (clean) first"; exit 1; }

@@ -29,7 +29,7 @@ TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --
 bin=target/release
 target_scene=scenes/piper_red_cube.toml
 mkdir -p "$OUT"
-. "$(dirname "$0")/lib/stages.sh"
+. experiments/lib/stages.sh # (the script has cd-ed to the repository root)
 evaluate() { # name, policy, episodes, first seed (default: the held-out 100)
   local f=$OUT/$1.jsonl
   if [ ! -f "$f" ]; then

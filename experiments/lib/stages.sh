@@ -1,12 +1,14 @@
 # Shared helpers of the experiments/*.sh pipelines (sourced; they read $OUT and $bin).
-# timed NAME CMD...: runs CMD, appends "NAME<TAB>CPU-s<TAB>wall-s<TAB>loadavg" to $OUT/cpu.tsv.
-timed() { # stage name, then the command
-  local name=$1; shift
+# timed_in DIR NAME CMD...: runs CMD, appends "NAME<TAB>CPU-s<TAB>wall-s<TAB>loadavg" to DIR/cpu.tsv.
+timed_in() { # out dir, stage name, then the command
+  local out=$1 name=$2; shift 2
   local start; start=$(date +%s)
-  /usr/bin/time -f "%U %S" -o "$OUT/.time_$name" "$@"
-  read -r u s < "$OUT/.time_$name"
-  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/cpu.tsv"
+  /usr/bin/time -f "%U %S" -o "$out/.time_$name" "$@"
+  read -r u s < "$out/.time_$name"
+  printf '%s\t%s\t%s\t%s\n' "$name" "$(echo "$u + $s" | bc)" "$(( $(date +%s) - start ))" "$(cut -d' ' -f1-3 /proc/loadavg)" >> "$out/cpu.tsv"
 }
+# timed NAME CMD...: timed_in "$OUT" NAME CMD...
+timed() { timed_in "$OUT" "$@"; }
 # stage NAME TRAIN-ARGS...: one resumable `train` run into $OUT/NAME (skipped once DONE exists).
 stage() { # name, then the train arguments
   local name=$1; shift
