@@ -20,26 +20,16 @@ pub fn generate(source: &Path) -> Result<Vec<Generated>> {
 /// The scene file of task `id` of `suite` under `scenes_root` (`scenes/libero`).
 pub fn scene_path(scenes_root: &Path, suite: &str, id: usize) -> Result<PathBuf> {
     let dir = scenes_root.join(suite);
-    let prefix = format!("{id:02}_");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "{}: {e} (known suites: {:?})",
-                dir.display(),
-                phaselora_libero::SUITES
-            )
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "toml")
-                && p.file_name()
-                    .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
-        })
-        .collect();
-    found.sort();
-    found.pop().ok_or_else(|| {
+    let found = phaselora_sim::scene::numbered_scene_file(&dir, id).map_err(|e| {
         anyhow::anyhow!(
-            "{}: no task {id} (files are named {prefix}<task>.toml)",
+            "{}: {e} (known suites: {:?})",
+            dir.display(),
+            phaselora_libero::SUITES
+        )
+    })?;
+    found.ok_or_else(|| {
+        anyhow::anyhow!(
+            "{}: no task {id} (files are named {id:02}_<task>.toml)",
             dir.display()
         )
     })

@@ -92,20 +92,9 @@ fn main() {
 /// The scene file of LIBERO task `task` of `suite`: `<root>/<suite>/<task:02>_<name>.toml`.
 fn task_scene(root: &Path, suite: &str, task: usize) -> Result<PathBuf, String> {
     let dir = root.join(suite);
-    let prefix = format!("{task:02}_");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+    phaselora_sim::scene::numbered_scene_file(&dir, task)
         .map_err(|e| format!("{}: {e}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "toml")
-                && p.file_name()
-                    .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
-        })
-        .collect();
-    found.sort();
-    found
-        .pop()
-        .ok_or_else(|| format!("{}: no task {task} ({prefix}*.toml)", dir.display()))
+        .ok_or_else(|| format!("{}: no task {task} ({task:02}_*.toml)", dir.display()))
 }
 
 fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {

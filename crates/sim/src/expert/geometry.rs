@@ -88,7 +88,7 @@ pub struct ObjectGeometry {
     /// A ball: grasped at its equator, where it is widest.
     pub ball: bool,
     /// A single box primitive: its faces are flat, so the fingers are squared to them even
-    /// when its footprint is square (where [`Self::narrow_side`] gives `None`).
+    /// when its footprint is square.
     pub boxy: bool,
 }
 
@@ -178,10 +178,12 @@ impl ObjectGeometry {
         [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
     }
 
-    /// The horizontal direction (unit, world) across the object's narrowest horizontal
-    /// extent and that extent (m), at orientation `quat`; `None` when the footprint is round
-    /// (the two extents within 15 %).
-    pub fn narrow_side(&self, quat: [f32; 4]) -> Option<([f32; 2], f32)> {
+    /// The horizontal direction (unit, world) the fingers close along at orientation `quat`,
+    /// the object's extent along it (m) and the symmetry period of that choice: across the
+    /// narrowest horizontal extent (period 180 deg) when the footprint is elongated (the two
+    /// extents more than 15 % apart); across a pair of side faces (period 90 deg: any pair is
+    /// as good) for a square [`boxy`](Self::boxy) object; `None` for round footprints.
+    pub fn closing_across(&self, quat: [f32; 4]) -> Option<Across> {
         let (lo, hi) = bounds(self.points.iter().copied());
         let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
         // Local axes that lie (mostly) horizontal in the world.
@@ -199,28 +201,31 @@ impl ObjectGeometry {
         }
         cands.sort_by(|a, b| a.1.total_cmp(&b.1));
         let (narrow, wide) = (cands[0], cands[cands.len() - 1]);
-        (wide.1 > 1.15 * narrow.1).then_some(narrow)
-    }
-
-    /// For a [`boxy`](Self::boxy) object standing upright: the horizontal normal (unit, world)
-    /// of one of its side faces and its narrower horizontal extent (m). Any of the four side
-    /// normals is as good for a square footprint; the caller picks the nearest modulo 90 deg.
-    pub fn side_face(&self, quat: [f32; 4]) -> Option<([f32; 2], f32)> {
-        if !self.boxy {
+        let period = if wide.1 > 1.15 * narrow.1 {
+            std::f32::consts::PI
+        } else if self.boxy {
+            std::f32::consts::FRAC_PI_2
+        } else {
             return None;
-        }
-        let (lo, hi) = bounds(self.points.iter().copied());
-        let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        let mut cands = (0..3).filter_map(|i| {
-            let mut e = [0.0; 3];
-            e[i] = 1.0;
-            let d = rotate(quat, e);
-            let h = d[0].hypot(d[1]);
-            (h > 0.7).then(|| ([d[0] / h, d[1] / h], ext[i]))
-        });
-        let (first, second) = (cands.next()?, cands.next()?);
-        Some((first.0, first.1.min(second.1)))
+        };
+        Some(Across {
+            dir: narrow.0,
+            width: narrow.1,
+            period,
+        })
     }
+}
+
+/// Where the fingers close across an object ([`ObjectGeometry::closing_across`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Across {
+    /// Horizontal direction (unit, world).
+    pub dir: [f32; 2],
+    /// The object's extent along `dir` (m).
+    pub width: f32,
+    /// Directions `period` apart are equivalent (rad): 180 deg for an elongated footprint,
+    /// 90 deg for a square box.
+    pub period: f32,
 }
 
 fn ring_points(radius: f32, height: f32) -> Vec<[f32; 3]> {
@@ -264,7 +269,7 @@ mod tests {
         .expect("object");
         let g = ObjectGeometry::of(&o);
         assert!(!g.hollow);
-        let (dir, w) = g.narrow_side([0.0, 0.0, 0.0, 1.0]).expect("narrow");
+        let Across { dir, width: w, .. } = g.closing_across([0.0, 0.0, 0.0, 1.0]).expect("narrow");
         assert!(
             (w - 0.04).abs() < 1e-6 && dir[0].abs() > 0.99,
             "{dir:?} {w}"
@@ -285,14 +290,22 @@ mod tests {
         // Yawed by 30 deg about z: no narrow side (square), but a side face at 30 or 120 deg.
         let (s, c) = (15f32.to_radians().sin(), 15f32.to_radians().cos());
         let q = [0.0, 0.0, s, c];
-        assert!(cube.narrow_side(q).is_none());
-        let (d, w) = cube.side_face(q).expect("a box has side faces");
+        let Across {
+            dir: d,
+            width: w,
+            period,
+        } = cube.closing_across(q).expect("a box has side faces");
+        assert_eq!(
+            period,
+            std::f32::consts::FRAC_PI_2,
+            "square: no narrow side"
+        );
         let yaw = d[1].atan2(d[0]).to_degrees();
         let off = crate::scripted::wrap(yaw - 30.0, 90.0);
         assert!(off.abs() < 1e-3 && (w - 0.04).abs() < 1e-6, "{yaw} {w}");
         let can = ObjectGeometry::of(&spec(
             "{ type = \"cylinder\", radius = 0.03, height = 0.1 }",
         ));
-        assert!(can.side_face(q).is_none() && can.narrow_side(q).is_none());
+        assert!(can.closing_across(q).is_none());
     }
 }

@@ -154,6 +154,7 @@ pub fn view(
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
     let height = hi[2] - lo[2];
+    let across = geometry.closing_across(quat);
     let (grasp, yaw_error) = if geometry.hollow {
         // Rim grasp: the point of the rim along the current closing direction, on the side of
         // the gripper; the fingers straddle the wall.
@@ -218,17 +219,11 @@ pub fn view(
             (0.5 * height).min(0.02)
         };
         let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
-        let yaw = match (geometry.narrow_side(quat), geometry.side_face(quat)) {
-            (Some((d, _)), _) => {
-                crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI)
-            }
-            // A square box: close across the pair of faces nearest the current closing
-            // direction (a 90 deg period), never across its corners.
-            (None, Some((d, _))) => {
-                crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::FRAC_PI_2)
-            }
-            (None, None) => 0.0,
-        };
+        // Across the narrow side, or across the pair of faces of a square box nearest the
+        // current closing direction, never across its corners.
+        let yaw = across.map_or(0.0, |a| {
+            crate::scripted::wrap(a.dir[1].atan2(a.dir[0]) - closing_yaw, a.period)
+        });
         ([c[0], c[1], z], yaw)
     };
     // Half extent along the closing direction once aligned: across the narrow side for boxes,
@@ -236,9 +231,9 @@ pub fn view(
     let half = if geometry.hollow {
         geometry.wall
     } else {
-        match (geometry.narrow_side(quat), geometry.side_face(quat)) {
-            (Some((_, w)), _) | (None, Some((_, w))) => 0.5 * w,
-            (None, None) => 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])),
+        match across {
+            Some(a) => 0.5 * a.width,
+            None => 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])),
         }
     };
     ObjectView {

@@ -95,3 +95,20 @@ fn find_line(text: &str, section: &str, needle: &str) -> Option<usize> {
     }
     None
 }
+
+/// The scene file of task `id` in a suite folder of numbered scene files
+/// (`<dir>/<id:02>_<name>.toml`, as the LIBERO importer writes them); `Ok(None)` when no file
+/// has that number (the last in name order when several do).
+pub fn numbered_scene_file(dir: &Path, id: usize) -> std::io::Result<Option<PathBuf>> {
+    let prefix = format!("{id:02}_");
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "toml")
+                && p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+        })
+        .collect();
+    found.sort();
+    Ok(found.pop())
+}
