@@ -234,17 +234,31 @@ impl GoalExpert {
         let closing_dir = [hand.closing_yaw.cos(), hand.closing_yaw.sin()];
         let g = &self.geometry[object];
         let obstacles = self.obstacles(obs, object);
-        let h = pick_place::Hand {
+        let mut h = pick_place::Hand {
             site: obs.grasp_site_position,
             closing_dir,
             closing_yaw: hand.closing_yaw,
             min_grasp_height: self.min_grasp_height,
             reach: hand.open_opening,
             fingertip_reach: self.fingertip_reach,
+            near_base: None,
         };
         let free = |p: [f32; 3]| clearance::fixture_distance(world, p, 0.1);
-        let view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
+        let mut view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
         let target = self.place_target(world, obs, destination, inside, &view)?;
+        let base = world.scene().spec.robot.base_position;
+        // A far destination: while the hand is open, a hollow object is grasped by the rim
+        // point nearest the base (once closing, the rim point along the closing direction is
+        // that point, so the held grasp stays the same).
+        // Only when the destination is farther out than the object: an object picked far out
+        // and placed nearer is carried inwards, within reach either way.
+        let r = |x: f32, y: f32| (x - base[0]).hypot(y - base[1]);
+        let r_dest = r(target.xy[0], target.xy[1]);
+        let far = r_dest > pick_place::FAR_PLACE && r_dest > r(pose.position[0], pose.position[1]);
+        if g.hollow && far && obs.gripper_command < 0.0 {
+            h.near_base = Some([base[0], base[1]]);
+            view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
+        }
         self.last_target = Some([
             target.xy[0],
             target.xy[1],

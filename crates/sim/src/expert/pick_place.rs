@@ -54,6 +54,30 @@ pub struct PlaceTarget {
     pub set_down: bool,
     /// Height of the surface it is set down on (m).
     pub surface: f32,
+    /// The site is farther than [`FAR_PLACE`] from the robot base: a carry that got above its
+    /// height there (the arm stretched into its singularity lifts the site) goes back down
+    /// instead of keeping the height.
+    pub stretched: bool,
+    /// Robot base (x, y): far from it, carries move inwards as they go (see [`inward`]).
+    pub base: [f32; 2],
+}
+
+/// A carry goal `goal` (x, y) for a site at `site`: a site farther than [`FAR_PLACE`] from the
+/// robot base and more than 2 cm farther out than the goal first moves straight towards the
+/// base, to the goal's distance, and only then across. The reach shrinks as the site rises
+/// (an object picked far out is lifted at the edge of the workspace), and a path across at
+/// the far radius stretches the arm into its elbow-straight singularity, where it sticks.
+pub fn inward(goal: [f32; 2], site: [f32; 2], base: [f32; 2]) -> [f32; 2] {
+    let r = |p: [f32; 2]| (p[0] - base[0]).hypot(p[1] - base[1]);
+    let (rg, rs) = (r(goal), r(site));
+    if rs <= FAR_PLACE || rs <= rg + 0.02 {
+        return goal;
+    }
+    let k = rg / rs.max(1e-6);
+    [
+        base[0] + k * (site[0] - base[0]),
+        base[1] + k * (site[1] - base[1]),
+    ]
 }
 
 /// The object as observed at this step.
@@ -123,6 +147,24 @@ pub struct Hand {
     pub reach: f32,
     /// How far the finger tips reach past the site along the approach axis (m).
     pub fingertip_reach: f32,
+    /// Robot base (x, y) when a hollow object is to be grasped by the rim point nearest the
+    /// base (its destination is far from the base; see [`FAR_PLACE`]), `None` otherwise.
+    pub near_base: Option<[f32; 2]>,
+}
+
+/// Horizontal distance from the robot base beyond which a hollow object's destination is far
+/// (m): grasped by its side rim, a bowl set down there puts the site a rim radius farther
+/// out and the arm stretches into its elbow-straight singularity (joint 4 at its limit), so it
+/// is grasped by the rim point nearest the base instead.
+pub const FAR_PLACE: f32 = 0.62;
+
+/// The rim grasp nearest `base` of a hollow object with footprint centre `c` and rim radius
+/// `r`: the grasp point (x, y) and the horizontal closing direction (base -> centre, unit).
+pub fn near_base_rim(c: [f32; 2], r: f32, base: [f32; 2]) -> ([f32; 2], [f32; 2]) {
+    let d = [c[0] - base[0], c[1] - base[1]];
+    let n = d[0].hypot(d[1]).max(1e-6);
+    let d = [d[0] / n, d[1] / n];
+    ([c[0] - r * d[0], c[1] - r * d[1]], d)
 }
 
 /// Height of the finger tips above a ball's equator at its grasp (m).
@@ -150,6 +192,7 @@ pub fn view(
         min_grasp_height,
         reach,
         fingertip_reach,
+        near_base,
     } = *hand;
     let (lo, hi) = geometry.world_bounds(position, quat);
     let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
@@ -192,7 +235,13 @@ pub fn view(
         let s0 = if side >= 0.0 { 1.0 } else { -1.0 };
         let (c0, c1) = (clearance(closing_dir, s0), clearance(closing_dir, -s0));
         let s = if c0 < CROWDED && c1 > c0 { -s0 } else { s0 };
-        let (dir, s, yaw) = if c0.max(c1) >= CROWDED {
+        let near = near_base
+            .map(|b| near_base_rim(c, r, b).1)
+            .filter(|d| clearance(*d, -1.0) >= CROWDED);
+        let (dir, s, yaw) = if let Some(d) = near {
+            let turn = crate::scripted::wrap(d[1].atan2(d[0]) - closing_yaw, std::f32::consts::PI);
+            (d, -1.0, turn)
+        } else if c0.max(c1) >= CROWDED {
             (closing_dir, s, 0.0)
         } else {
             let mut best = (closing_dir, s, 0.0, c0.max(c1));
@@ -312,12 +361,13 @@ pub fn decide(
         } else {
             // Already above the carry height (picked from a cabinet top): keep the height
             // until over the destination.
-            let z = if o.lo[2] > t.carry_bottom {
+            let z = if o.lo[2] > t.carry_bottom && !t.stretched {
                 site[2]
             } else {
                 carry[2]
             };
-            (Phase::Carry, [carry[0], carry[1], z], 1.0)
+            let [x, y] = inward([carry[0], carry[1]], [site[0], site[1]], t.base);
+            (Phase::Carry, [x, y, z], 1.0)
         }
     } else {
         let placed = off_xy < t.tolerance.max(0.03) && o.lo[2] < t.release_bottom + 0.03;

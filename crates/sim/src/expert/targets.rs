@@ -101,7 +101,18 @@ impl GoalExpert {
         let release_bottom = if set_down { surface - 0.005 } else { drop };
         // Picked from inside a drawer or compartment: carried 2 cm above its walls.
         let walls = super::clearance::rim_top(world, held.lo, held.hi).map_or(0.0, |t| t + 0.02);
-        let carry_bottom = ((drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1)).max(walls);
+        let carry_bottom = (drop + 0.06).max(table + 0.10) + 0.2 * height.min(0.1);
+        // Far from the base the arm is near its elbow-straight singularity, and a higher site
+        // needs a longer reach: carried only 4 cm above the destination (still above walls).
+        let base = spec.robot.base_position;
+        let site = obs.grasp_site_position;
+        let stretched = (site[0] - base[0]).hypot(site[1] - base[1]) > super::pick_place::FAR_PLACE;
+        let carry_bottom = if stretched {
+            carry_bottom.min(drop + 0.04)
+        } else {
+            carry_bottom
+        }
+        .max(walls);
         Some(PlaceTarget {
             xy,
             release_bottom,
@@ -109,6 +120,8 @@ impl GoalExpert {
             tolerance,
             set_down,
             surface,
+            stretched,
+            base: [base[0], base[1]],
         })
     }
 }
