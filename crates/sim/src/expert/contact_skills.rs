@@ -220,9 +220,32 @@ pub fn turn(hand: &HandState, view: &PartView, sign: f32) -> Option<Command> {
     })
 }
 
+/// Whether an object of world bounds `lo`, `hi` is a dish (a plate: flat, wider than the
+/// hand), pushed from inside against its far rim rather than from behind: a plate set against
+/// a fixture leaves no room behind it, and its low rim gives the closed hand little to push.
+pub fn is_dish(lo: [f32; 3], hi: [f32; 3]) -> bool {
+    hi[2] - lo[2] < 0.03 && 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]) > 0.05
+}
+
+/// Where the closed hand pushes an object with footprint centre `c` towards unit direction
+/// `u` (footprint half extent `r` along it) at site height `z`: behind it (`-u`), or for a dish
+/// inside it, short of its far rim (`+u`), the finger tips below the rim. Returns the pre-push
+/// point and the range of the site's position along `u` (relative to `c`) that counts as in
+/// contact.
+pub fn object_push_point(c: [f32; 3], u: [f32; 2], r: f32, z: f32, dish: bool) -> ([f32; 3], f32, f32) {
+    let (off, lo, hi) = if dish {
+        let inner = (r - 0.05).max(0.3 * r);
+        (-inner, -0.01, r - 0.01)
+    } else {
+        let off = r + 0.014;
+        (off, -(off + 0.04), -(r - 0.01))
+    };
+    ([c[0] - off * u[0], c[1] - off * u[1], z], lo, hi)
+}
+
 /// Pushes an object (world bounds `lo`, `hi`) until its footprint centre is at `target`,
-/// with the closed hand low behind it; `low_z` is the site height that keeps the finger tips
-/// off the table.
+/// with the closed hand low behind it (inside a dish, against its far rim: [`is_dish`]);
+/// `low_z` is the site height that keeps the finger tips off the table.
 pub fn push_object(
     hand: &HandState,
     lo: [f32; 3],
@@ -238,13 +261,13 @@ pub fn push_object(
     let n = [-u[1], u[0]];
     // Half extent of the footprint along u (exact for discs, between for boxes).
     let r = 0.5 * ((hi[0] - lo[0]) * u[0]).hypot((hi[1] - lo[1]) * u[1]);
-    let z = low_z.max(lo[2] + 0.005);
-    let off = r + 0.014;
-    let pp = [c[0] - off * u[0], c[1] - off * u[1], z];
+    let dish = is_dish(lo, hi);
+    // Inside a dish the tips go 3 mm higher (its floor).
+    let z = if dish { low_z + 0.003 } else { low_z.max(lo[2] + 0.005) };
+    let (pp, a_lo, a_hi) = object_push_point(c, u, r, z, dish);
     let a = along(site, c, u);
     let l = along(site, c, n);
-    let in_line =
-        a < -(r - 0.01) && a > -(off + 0.04) && l.abs() < 0.015 && (site[2] - z).abs() < 0.015;
+    let in_line = a > a_lo && a < a_hi && l.abs() < 0.015 && (site[2] - z).abs() < 0.015;
     if in_line {
         let step = (len + 0.01).min(0.04);
         return Command {
@@ -263,5 +286,34 @@ pub fn push_object(
         goal: approach(site, pp, hi[2] + 0.06, 0.01),
         gripper: 1.0,
         yaw_error: across(hand, u),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plates_are_dishes_boxes_are_not() {
+        // LIBERO's plate: 15 cm across, 1.7 cm high.
+        assert!(is_dish([0.0, 0.0, 0.9], [0.15, 0.15, 0.917]));
+        // A 6 cm can, a 4 cm high book lying flat 18 cm long but 4 cm wide.
+        assert!(!is_dish([0.0, 0.0, 0.9], [0.06, 0.06, 1.0]));
+        assert!(!is_dish([0.0, 0.0, 0.9], [0.18, 0.04, 0.92]));
+    }
+
+    #[test]
+    fn a_dish_is_pushed_from_inside_against_its_far_rim() {
+        let c = [0.0, 0.0, 0.9];
+        let u = [0.0, 1.0];
+        // Behind an object: 1.4 cm past its half extent, on the -u side.
+        let (pp, lo, hi) = object_push_point(c, u, 0.04, 0.92, false);
+        assert!((pp[1] + 0.054).abs() < 1e-6 && pp[0].abs() < 1e-6, "{pp:?}");
+        assert!(lo < -0.054 && hi < -0.03 && lo < hi, "{lo} {hi}");
+        // Inside a 7.5 cm dish: on the +u side, short of the rim.
+        let (pp, lo, hi) = object_push_point(c, u, 0.075, 0.915, true);
+        assert!(pp[1] > 0.02 && pp[1] < 0.075 - 0.03, "{pp:?}");
+        assert!(lo < pp[1] && pp[1] < hi && hi < 0.075, "{lo} {hi}");
+        assert_eq!(pp[2], 0.915);
     }
 }

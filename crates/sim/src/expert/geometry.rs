@@ -75,6 +75,9 @@ fn geom_points(g: &GeomSpec) -> Vec<[f32; 3]> {
         .collect()
 }
 
+/// Depth below an object's top of the points that make its rim (m).
+pub const RIM_SLICE: f32 = 0.008;
+
 /// An object's shape as the expert sees it.
 #[derive(Debug, Clone)]
 pub struct ObjectGeometry {
@@ -85,6 +88,10 @@ pub struct ObjectGeometry {
     pub hollow: bool,
     /// Wall thickness estimate for hollow objects (m).
     pub wall: f32,
+    /// The rim of a hollow object in its frame: centre (x, y) and radius of the bounds of its
+    /// points within [`RIM_SLICE`] of its top, which leaves out a mug's handle (lower than
+    /// the rim) that moves the whole footprint's centre 2 cm off the cup's axis.
+    pub rim: [f32; 3],
     /// A ball: grasped at its equator, where it is widest.
     pub ball: bool,
     /// A single box primitive: its faces are flat, so the fingers are squared to them even
@@ -128,6 +135,7 @@ impl ObjectGeometry {
                     points: ring_points(*radius, *height),
                     hollow: true,
                     wall: *wall,
+                    rim: [0.0, 0.0, *radius],
                     ball: false,
                     boxy: false,
                 };
@@ -136,12 +144,15 @@ impl ObjectGeometry {
         let per_geom: Vec<Vec<[f32; 3]>> = geoms.iter().map(geom_points).collect();
         let points: Vec<[f32; 3]> = per_geom.iter().flatten().copied().collect();
         let (lo, hi) = bounds(points.iter().copied());
-        let (cx, cy) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
         let height = hi[2] - lo[2];
         let half_w = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
-        // Hollow: nothing covers a small disc around the centre in the upper half, and there
-        // is more than one geom (a single primitive is solid).
-        let r_probe = 0.3 * half_w;
+        let (tlo, thi) = bounds(points.iter().copied().filter(|p| p[2] >= hi[2] - RIM_SLICE));
+        let (cx, cy) = (0.5 * (tlo[0] + thi[0]), 0.5 * (tlo[1] + thi[1]));
+        let rim = [cx, cy, 0.25 * ((thi[0] - tlo[0]) + (thi[1] - tlo[1]))];
+        // Hollow: nothing covers a small disc around the rim's centre in the upper half, and
+        // there is more than one geom (a single primitive is solid); up to 1.5 times as tall as
+        // wide (a mug: 11 cm tall, 8.5 cm across).
+        let r_probe = 0.3 * half_w.min(0.5 * (thi[0] - tlo[0]).min(thi[1] - tlo[1]));
         let covers_centre = per_geom.iter().any(|pts| {
             let (glo, ghi) = bounds(pts.iter().copied());
             ghi[2] > lo[2] + 0.5 * height
@@ -150,13 +161,14 @@ impl ObjectGeometry {
                 && glo[1] < cy + r_probe
                 && ghi[1] > cy - r_probe
         });
-        let hollow = geoms.len() > 3 && !covers_centre && height < 2.0 * half_w;
+        let hollow = geoms.len() > 3 && !covers_centre && height < 3.0 * half_w;
         let ball = geoms.len() == 1 && geoms[0].kind == GeomKind::Sphere;
         let boxy = geoms.len() == 1 && geoms[0].kind == GeomKind::Box;
         Self {
             points,
             hollow,
             wall: 0.008,
+            rim,
             ball,
             boxy,
         }
@@ -168,6 +180,12 @@ impl ObjectGeometry {
             let r = rotate(quat, p);
             [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
         }))
+    }
+
+    /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`.
+    pub fn rim_centre(&self, position: [f32; 3], quat: [f32; 4]) -> [f32; 2] {
+        let r = rotate(quat, [self.rim[0], self.rim[1], 0.0]);
+        [r[0] + position[0], r[1] + position[1]]
     }
 
     /// World position of the bottom centre of the object's own bounding box at `position`,
@@ -307,5 +325,32 @@ mod tests {
             "{ type = \"cylinder\", radius = 0.03, height = 0.1 }",
         ));
         assert!(can.closing_across(q).is_none());
+    }
+
+    #[test]
+    fn a_mugs_rim_is_centred_on_the_cup_not_on_its_handle() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenes/libero/libero_10/04_LIVING_ROOM_SCENE5_put_the_white_mug_on_the_left_plate_and_put_the_yellow_and_white_mug_on_the_right_plate.toml"
+        );
+        let scene = crate::scene::Scene::load(path).expect("scene");
+        let mug = scene
+            .spec
+            .objects
+            .iter()
+            .find(|o| o.name == "porcelain_mug_1")
+            .expect("mug");
+        let g = ObjectGeometry::of(mug);
+        assert!(g.hollow, "a mug is open at the top");
+        let (lo, hi) = bounds(g.points.iter().copied());
+        // The handle (local -x) moves the footprint's centre ~2 cm off the cup's axis; the
+        // rim's centre is the cup's (its walls at about 4 cm around local x = 1.7 cm).
+        assert!(0.5 * (lo[0] + hi[0]) < 0.0, "{lo:?} {hi:?}");
+        assert!((g.rim[0] - 0.017).abs() < 0.006 && g.rim[1].abs() < 0.005, "{:?}", g.rim);
+        assert!((g.rim[2] - 0.042).abs() < 0.006, "{:?}", g.rim);
+        // Yawed a quarter turn, the rim's world centre turns with it.
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let c = g.rim_centre([1.0, 0.0, 0.0], [0.0, 0.0, h, h]);
+        assert!((c[0] - 1.0).abs() < 0.005 && (c[1] - g.rim[0]).abs() < 1e-5, "{c:?}");
     }
 }

@@ -81,6 +81,7 @@ pub struct GoalExpert {
     closing_axis: ClosingAxis,
     min_grasp_height: f32,
     fingertip_reach: f32,
+    far_reach: f32,
     reference_axis: Option<((usize, f32), [f32; 3])>,
     noise: Option<(Normal<f32>, ChaCha8Rng)>,
     last: Option<(usize, Phase)>,
@@ -115,6 +116,7 @@ impl GoalExpert {
             closing_axis: scene.robot.profile.expert.closing_axis,
             min_grasp_height: scene.robot.profile.expert.min_grasp_height,
             fingertip_reach: scene.robot.profile.expert.fingertip_reach,
+            far_reach: scene.robot.profile.expert.far_reach,
             reference_axis: None,
             noise: None,
             last: None,
@@ -254,7 +256,7 @@ impl GoalExpert {
         // and placed nearer is carried inwards, within reach either way.
         let r = |x: f32, y: f32| (x - base[0]).hypot(y - base[1]);
         let r_dest = r(target.xy[0], target.xy[1]);
-        let far = r_dest > pick_place::FAR_PLACE && r_dest > r(pose.position[0], pose.position[1]);
+        let far = r_dest > self.far_reach && r_dest > r(pose.position[0], pose.position[1]);
         if g.hollow && far && obs.gripper_command < 0.0 {
             h.near_base = Some([base[0], base[1]]);
             view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);

@@ -54,23 +54,25 @@ pub struct PlaceTarget {
     pub set_down: bool,
     /// Height of the surface it is set down on (m).
     pub surface: f32,
-    /// The site is farther than [`FAR_PLACE`] from the robot base: a carry that got above its
+    /// The site is farther than `far_reach` from the robot base: a carry that got above its
     /// height there (the arm stretched into its singularity lifts the site) goes back down
     /// instead of keeping the height.
     pub stretched: bool,
     /// Robot base (x, y): far from it, carries move inwards as they go (see [`inward`]).
     pub base: [f32; 2],
+    /// The profile's `expert.far_reach` (m).
+    pub far_reach: f32,
 }
 
-/// A carry goal `goal` (x, y) for a site at `site`: a site farther than [`FAR_PLACE`] from the
+/// A carry goal `goal` (x, y) for a site at `site`: a site farther than `far` from the
 /// robot base and more than 2 cm farther out than the goal first moves straight towards the
 /// base, to the goal's distance, and only then across. The reach shrinks as the site rises
 /// (an object picked far out is lifted at the edge of the workspace), and a path across at
 /// the far radius stretches the arm into its elbow-straight singularity, where it sticks.
-pub fn inward(goal: [f32; 2], site: [f32; 2], base: [f32; 2]) -> [f32; 2] {
+pub fn inward(goal: [f32; 2], site: [f32; 2], base: [f32; 2], far: f32) -> [f32; 2] {
     let r = |p: [f32; 2]| (p[0] - base[0]).hypot(p[1] - base[1]);
     let (rg, rs) = (r(goal), r(site));
-    if rs <= FAR_PLACE || rs <= rg + 0.02 {
+    if rs <= far || rs <= rg + 0.02 {
         return goal;
     }
     let k = rg / rs.max(1e-6);
@@ -148,15 +150,11 @@ pub struct Hand {
     /// How far the finger tips reach past the site along the approach axis (m).
     pub fingertip_reach: f32,
     /// Robot base (x, y) when a hollow object is to be grasped by the rim point nearest the
-    /// base (its destination is far from the base; see [`FAR_PLACE`]), `None` otherwise.
+    /// base (its destination is far out: grasped by its side rim, a bowl set down there puts
+    /// the site a rim radius farther out, into the arm's stretched singularity), else `None`.
     pub near_base: Option<[f32; 2]>,
 }
 
-/// Horizontal distance from the robot base beyond which a hollow object's destination is far
-/// (m): grasped by its side rim, a bowl set down there puts the site a rim radius farther
-/// out and the arm stretches into its elbow-straight singularity (joint 4 at its limit), so it
-/// is grasped by the rim point nearest the base instead.
-pub const FAR_PLACE: f32 = 0.62;
 
 /// The rim grasp nearest `base` of a hollow object with footprint centre `c` and rim radius
 /// `r`: the grasp point (x, y) and the horizontal closing direction (base -> centre, unit).
@@ -201,7 +199,8 @@ pub fn view(
     let (grasp, yaw_error) = if geometry.hollow {
         // Rim grasp: the point of the rim along the current closing direction, on the side of
         // the gripper; the fingers straddle the wall.
-        let r = 0.25 * ((hi[0] - lo[0]) + (hi[1] - lo[1])) - 1.0 * geometry.wall;
+        let c = geometry.rim_centre(position, quat);
+        let r = geometry.rim[2] - geometry.wall;
         let side = closing_dir[0] * (site[0] - c[0]) + closing_dir[1] * (site[1] - c[1]);
         let z = (hi[2] - 0.022).max(lo[2] + min_grasp_height);
         // The outer finger must not land on a neighbour or on a fixture (a drawer's side
@@ -366,7 +365,7 @@ pub fn decide(
             } else {
                 carry[2]
             };
-            let [x, y] = inward([carry[0], carry[1]], [site[0], site[1]], t.base);
+            let [x, y] = inward([carry[0], carry[1]], [site[0], site[1]], t.base, t.far_reach);
             (Phase::Carry, [x, y, z], 1.0)
         }
     } else {
@@ -407,5 +406,38 @@ pub fn decide(
                 (Phase::Approach, [o.grasp[0], o.grasp[1], site[2]], -1.0)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_base_rim_is_on_the_base_side_and_closes_radially() {
+        let (p, d) = near_base_rim([0.06, 0.0], 0.05, [-0.66, 0.0]);
+        assert!((p[0] - 0.01).abs() < 1e-6 && p[1].abs() < 1e-6, "{p:?}");
+        assert!((d[0] - 1.0).abs() < 1e-6 && d[1].abs() < 1e-6, "{d:?}");
+        // Off the base's axis: the grasp lies on the base -> centre line, r short of it.
+        let (p, d) = near_base_rim([0.0, 0.3], 0.05, [-0.4, 0.0]);
+        assert!((d[0] - 0.8).abs() < 1e-5 && (d[1] - 0.6).abs() < 1e-5, "{d:?}");
+        assert!((p[0] + 0.04).abs() < 1e-5 && (p[1] - 0.27).abs() < 1e-5, "{p:?}");
+    }
+
+    #[test]
+    fn far_carries_move_inwards_first() {
+        let base = [-0.66, 0.0];
+        // Site 0.80 m out, goal 0.70 m out at another angle: first to 0.70 m along the site's
+        // own ray.
+        let site = [0.14, 0.0];
+        let goal = [0.04, 0.0];
+        let g = inward([0.0, 0.2], site, base, 0.62);
+        let rg = (0.0f32 + 0.66).hypot(0.2);
+        assert!(g[1].abs() < 1e-6 && (g[0] - (rg - 0.66)).abs() < 1e-5, "{g:?}");
+        // Within 2 cm of the goal's distance, or within reach: the goal itself.
+        assert_eq!(inward(goal, [0.05, 0.0], base, 0.62), goal);
+        assert_eq!(inward([0.2, 0.0], [-0.2, 0.1], base, 0.62), [0.2, 0.0]);
+        // A goal farther out than the site is never pulled in.
+        assert_eq!(inward([0.2, 0.0], [0.1, 0.0], base, 0.62), [0.2, 0.0]);
     }
 }

@@ -106,7 +106,7 @@ impl GoalExpert {
         // needs a longer reach: carried only 4 cm above the destination (still above walls).
         let base = spec.robot.base_position;
         let site = obs.grasp_site_position;
-        let stretched = (site[0] - base[0]).hypot(site[1] - base[1]) > super::pick_place::FAR_PLACE;
+        let stretched = (site[0] - base[0]).hypot(site[1] - base[1]) > self.far_reach;
         let carry_bottom = if stretched {
             carry_bottom.min(drop + 0.04)
         } else {
@@ -122,6 +122,7 @@ impl GoalExpert {
             surface,
             stretched,
             base: [base[0], base[1]],
+            far_reach: self.far_reach,
         })
     }
 }

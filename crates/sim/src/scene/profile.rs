@@ -123,6 +123,12 @@ pub struct ExpertProfile {
     /// at the pad centres, 30 mm back from the tips).
     #[serde(default = "default_fingertip_reach")]
     pub fingertip_reach: f32,
+    /// Horizontal distance of the grasp site from the robot base beyond which the arm is near
+    /// its stretched (elbow-straight) singularity with the hand pointing down (m): the expert
+    /// grasps hollow objects bound that far by the rim nearest the base, and carries low and
+    /// inwards there. Default 10 (never; the Piper's tasks are all well within reach).
+    #[serde(default = "default_far_reach")]
+    pub far_reach: f32,
 }
 
 /// A grasp-site axis in the site's xy plane.
@@ -145,6 +151,9 @@ fn default_grasp_depth() -> f32 {
 fn default_fingertip_reach() -> f32 {
     0.030
 }
+fn default_far_reach() -> f32 {
+    10.0
+}
 
 impl Default for ExpertProfile {
     fn default() -> Self {
@@ -153,6 +162,7 @@ impl Default for ExpertProfile {
             grasp_depth: default_grasp_depth(),
             closing_axis: ClosingAxis::Y,
             fingertip_reach: default_fingertip_reach(),
+            far_reach: default_far_reach(),
         }
     }
 }
@@ -220,6 +230,7 @@ impl RobotProfile {
             ("expert.min_grasp_height".into(), p.expert.min_grasp_height),
             ("expert.grasp_depth".into(), p.expert.grasp_depth),
             ("expert.fingertip_reach".into(), p.expert.fingertip_reach),
+            ("expert.far_reach".into(), p.expert.far_reach),
         ];
         for (name, v) in &p.joints.armature {
             checks.push((format!("joints.armature.{name}"), *v));
