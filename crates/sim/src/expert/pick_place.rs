@@ -101,6 +101,37 @@ pub struct ObjectView {
     /// World position of the bottom of the object's footprint centre (its own frame's
     /// bounding-box bottom centre): below the middle of the object even when it hangs tilted.
     pub base: [f32; 3],
+    /// Lowest site height at which the open hand passes over the other objects near its way
+    /// from the site to the grasp point ([`pass_over`]).
+    pub pass_z: f32,
+}
+
+/// Lowest site height at which a hand whose finger tips reach `tips` below the site passes
+/// 3 cm over every obstacle (world bounds) whose footprint comes within 6 cm of the straight
+/// way from `from` to `to` (x, y): a bowl or mug just set down next to the next object.
+pub fn pass_over(
+    from: [f32; 2],
+    to: [f32; 2],
+    obstacles: &[([f32; 3], [f32; 3])],
+    tips: f32,
+) -> f32 {
+    let near = |lo: [f32; 3], hi: [f32; 3]| {
+        (0..=8).any(|k| {
+            let t = k as f32 / 8.0;
+            let p = [
+                from[0] + t * (to[0] - from[0]),
+                from[1] + t * (to[1] - from[1]),
+            ];
+            let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+            let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+            dx.hypot(dy) < 0.06
+        })
+    };
+    obstacles
+        .iter()
+        .filter(|(lo, hi)| near(*lo, *hi))
+        .map(|(_, hi)| hi[2] + 0.03 + tips)
+        .fold(f32::NEG_INFINITY, f32::max)
 }
 
 const CLEARANCE: f32 = 0.08;
@@ -123,6 +154,9 @@ const SETTLED: f32 = 0.05;
 const XY_SETTLED: f32 = 0.015;
 /// Finger speed below which the fingers have stopped (m/s).
 const FINGERS_STOPPED: f32 = 0.01;
+/// Horizontal distance to the grasp point beyond which a low open hand first goes straight up
+/// (m).
+const TRAVERSE_XY: f32 = 0.04;
 /// Yaw error below which the fingers count as square to the object (rad).
 const YAW_ALIGNED: f32 = 0.05;
 
@@ -292,6 +326,12 @@ pub fn view(
         clearance: reach - 0.003 - half,
         ball: geometry.ball,
         base: geometry.base(position, quat),
+        pass_z: pass_over(
+            [site[0], site[1]],
+            [grasp[0], grasp[1]],
+            obstacles,
+            fingertip_reach,
+        ),
     }
 }
 
@@ -382,7 +422,11 @@ pub fn decide(
             (Phase::Release, site, -1.0)
         } else {
             let err_xy = xy(o.grasp, site);
-            let above = [o.grasp[0], o.grasp[1], o.grasp[2] + CLEARANCE];
+            let above = [
+                o.grasp[0],
+                o.grasp[1],
+                (o.grasp[2] + CLEARANCE).max(o.pass_z),
+            ];
             // With no integral term the soft OSC settles a little short: once the arm has
             // stopped, "close enough" counts.
             let aligned = o.yaw_error.abs() < YAW_ALIGNED || (settled && o.yaw_error.abs() < 0.15);
@@ -401,7 +445,14 @@ pub fn decide(
             } else if over && aligned {
                 (Phase::Descend, o.grasp, -1.0)
             } else if err_xy > XY_REAPPROACH || site[2] >= above[2] - 0.01 || pushing {
-                (Phase::Approach, above, -1.0)
+                // Low and far off (just released something, or the previous skill ended
+                // low): straight up first, not across through what it just placed.
+                let goal = if err_xy > TRAVERSE_XY && site[2] < above[2] - 0.03 {
+                    [site[0], site[1], above[2]]
+                } else {
+                    above
+                };
+                (Phase::Approach, goal, -1.0)
             } else {
                 (Phase::Approach, [o.grasp[0], o.grasp[1], site[2]], -1.0)
             }
