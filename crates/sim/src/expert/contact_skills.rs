@@ -232,7 +232,13 @@ pub fn is_dish(lo: [f32; 3], hi: [f32; 3]) -> bool {
 /// inside it, short of its far rim (`+u`), the finger tips below the rim. Returns the pre-push
 /// point and the range of the site's position along `u` (relative to `c`) that counts as in
 /// contact.
-pub fn object_push_point(c: [f32; 3], u: [f32; 2], r: f32, z: f32, dish: bool) -> ([f32; 3], f32, f32) {
+pub fn object_push_point(
+    c: [f32; 3],
+    u: [f32; 2],
+    r: f32,
+    z: f32,
+    dish: bool,
+) -> ([f32; 3], f32, f32) {
     let (off, lo, hi) = if dish {
         let inner = (r - 0.05).max(0.3 * r);
         (-inner, -0.01, r - 0.01)
@@ -263,7 +269,11 @@ pub fn push_object(
     let r = 0.5 * ((hi[0] - lo[0]) * u[0]).hypot((hi[1] - lo[1]) * u[1]);
     let dish = is_dish(lo, hi);
     // Inside a dish the tips go 3 mm higher (its floor).
-    let z = if dish { low_z + 0.003 } else { low_z.max(lo[2] + 0.005) };
+    let z = if dish {
+        low_z + 0.003
+    } else {
+        low_z.max(lo[2] + 0.005)
+    };
     let (pp, a_lo, a_hi) = object_push_point(c, u, r, z, dish);
     let a = along(site, c, u);
     let l = along(site, c, n);

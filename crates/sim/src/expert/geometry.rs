@@ -346,11 +346,18 @@ mod tests {
         // The handle (local -x) moves the footprint's centre ~2 cm off the cup's axis; the
         // rim's centre is the cup's (its walls at about 4 cm around local x = 1.7 cm).
         assert!(0.5 * (lo[0] + hi[0]) < 0.0, "{lo:?} {hi:?}");
-        assert!((g.rim[0] - 0.017).abs() < 0.006 && g.rim[1].abs() < 0.005, "{:?}", g.rim);
+        assert!(
+            (g.rim[0] - 0.017).abs() < 0.006 && g.rim[1].abs() < 0.005,
+            "{:?}",
+            g.rim
+        );
         assert!((g.rim[2] - 0.042).abs() < 0.006, "{:?}", g.rim);
         // Yawed a quarter turn, the rim's world centre turns with it.
         let h = std::f32::consts::FRAC_1_SQRT_2;
         let c = g.rim_centre([1.0, 0.0, 0.0], [0.0, 0.0, h, h]);
-        assert!((c[0] - 1.0).abs() < 0.005 && (c[1] - g.rim[0]).abs() < 1e-5, "{c:?}");
+        assert!(
+            (c[0] - 1.0).abs() < 0.005 && (c[1] - g.rim[0]).abs() < 1e-5,
+            "{c:?}"
+        );
     }
 }

@@ -71,6 +71,8 @@ const GAIN: f32 = 1.0 / 0.05;
 /// A function of the current error only (Markovian).
 const BOOST: f32 = 2.0;
 const BOOST_CAP: f32 = 0.01;
+/// The horizontal boost while the open hand lines up over a grasp point (approach, descend).
+const FINE_BOOST: f32 = 5.0;
 const ROT_UNIT: f32 = 0.5;
 
 /// The goal-driven expert.
@@ -207,13 +209,20 @@ impl GoalExpert {
         };
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
-        let c = |v: f32| ((v + (BOOST * v).clamp(-BOOST_CAP, BOOST_CAP)) * GAIN).clamp(-1.0, 1.0);
+        let c = |v: f32, boost: f32| {
+            ((v + (boost * v).clamp(-BOOST_CAP, BOOST_CAP)) * GAIN).clamp(-1.0, 1.0)
+        };
+        // Lining up the open hand over a grasp: a stiffer horizontal boost (a can nearly as
+        // wide as the open hand leaves 3-4 mm, about the steady error of the plain boost).
+        let lining_up = matches!(skill, Skill::PickPlace { .. })
+            && matches!(cmd.phase, Phase::Approach | Phase::Descend);
+        let bxy = if lining_up { FINE_BOOST } else { BOOST };
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         self.finish(
             [
-                c(cmd.goal[0] - site[0]),
-                c(cmd.goal[1] - site[1]),
-                c(cmd.goal[2] - site[2]),
+                c(cmd.goal[0] - site[0], bxy),
+                c(cmd.goal[1] - site[1], bxy),
+                c(cmd.goal[2] - site[2], BOOST),
                 r(tx),
                 r(ty),
                 r(cmd.yaw_error),

@@ -189,7 +189,6 @@ pub struct Hand {
     pub near_base: Option<[f32; 2]>,
 }
 
-
 /// The rim grasp nearest `base` of a hollow object with footprint centre `c` and rim radius
 /// `r`: the grasp point (x, y) and the horizontal closing direction (base -> centre, unit).
 pub fn near_base_rim(c: [f32; 2], r: f32, base: [f32; 2]) -> ([f32; 2], [f32; 2]) {
@@ -405,7 +404,12 @@ pub fn decide(
             } else {
                 carry[2]
             };
-            let [x, y] = inward([carry[0], carry[1]], [site[0], site[1]], t.base, t.far_reach);
+            let [x, y] = inward(
+                [carry[0], carry[1]],
+                [site[0], site[1]],
+                t.base,
+                t.far_reach,
+            );
             (Phase::Carry, [x, y, z], 1.0)
         }
     } else {
@@ -471,8 +475,14 @@ mod tests {
         assert!((d[0] - 1.0).abs() < 1e-6 && d[1].abs() < 1e-6, "{d:?}");
         // Off the base's axis: the grasp lies on the base -> centre line, r short of it.
         let (p, d) = near_base_rim([0.0, 0.3], 0.05, [-0.4, 0.0]);
-        assert!((d[0] - 0.8).abs() < 1e-5 && (d[1] - 0.6).abs() < 1e-5, "{d:?}");
-        assert!((p[0] + 0.04).abs() < 1e-5 && (p[1] - 0.27).abs() < 1e-5, "{p:?}");
+        assert!(
+            (d[0] - 0.8).abs() < 1e-5 && (d[1] - 0.6).abs() < 1e-5,
+            "{d:?}"
+        );
+        assert!(
+            (p[0] + 0.04).abs() < 1e-5 && (p[1] - 0.27).abs() < 1e-5,
+            "{p:?}"
+        );
     }
 
     #[test]
@@ -484,7 +494,10 @@ mod tests {
         let goal = [0.04, 0.0];
         let g = inward([0.0, 0.2], site, base, 0.62);
         let rg = (0.0f32 + 0.66).hypot(0.2);
-        assert!(g[1].abs() < 1e-6 && (g[0] - (rg - 0.66)).abs() < 1e-5, "{g:?}");
+        assert!(
+            g[1].abs() < 1e-6 && (g[0] - (rg - 0.66)).abs() < 1e-5,
+            "{g:?}"
+        );
         // Within 2 cm of the goal's distance, or within reach: the goal itself.
         assert_eq!(inward(goal, [0.05, 0.0], base, 0.62), goal);
         assert_eq!(inward([0.2, 0.0], [-0.2, 0.1], base, 0.62), [0.2, 0.0]);
