@@ -31,6 +31,7 @@ pub mod contact_skills;
 pub mod geometry;
 pub mod pick_place;
 pub mod plan;
+pub mod reach;
 mod targets;
 
 use crate::env::observe_state;
@@ -71,8 +72,11 @@ const GAIN: f32 = 1.0 / 0.05;
 /// A function of the current error only (Markovian).
 const BOOST: f32 = 2.0;
 const BOOST_CAP: f32 = 0.01;
-/// The horizontal boost while the open hand lines up over a grasp point (approach, descend).
+/// The horizontal boost while the open hand lines up over a tight grasp (approach, descend).
 const FINE_BOOST: f32 = 5.0;
+/// Horizontal clearance of the open fingers below which a grasp is tight (m): cans and boxes
+/// nearly as wide as the open hand, not rims (a bowl's wall leaves about 3 cm).
+const TIGHT: f32 = 0.012;
 const ROT_UNIT: f32 = 0.5;
 
 /// The goal-driven expert.
@@ -198,12 +202,14 @@ impl GoalExpert {
                 destination,
                 inside,
             } => self.pick_place(world, &obs, &hand, object, destination, *inside),
-            Skill::Articulate { target, predicate } => {
-                self.articulate(world, &hand, predicate, target)
-            }
-            Skill::Push { object, region } => self.push(world, &obs, &hand, object, region),
+            Skill::Articulate { target, predicate } => self
+                .articulate(world, &hand, predicate, target)
+                .map(|c| (c, false)),
+            Skill::Push { object, region } => self
+                .push(world, &obs, &hand, object, region)
+                .map(|c| (c, false)),
         };
-        let Some(cmd) = cmd else {
+        let Some((cmd, tight)) = cmd else {
             self.last = Some((i, Phase::Unsupported));
             return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, 0.0], false);
         };
@@ -212,10 +218,9 @@ impl GoalExpert {
         let c = |v: f32, boost: f32| {
             ((v + (boost * v).clamp(-BOOST_CAP, BOOST_CAP)) * GAIN).clamp(-1.0, 1.0)
         };
-        // Lining up the open hand over a grasp: a stiffer horizontal boost (a can nearly as
-        // wide as the open hand leaves 3-4 mm, about the steady error of the plain boost).
-        let lining_up = matches!(skill, Skill::PickPlace { .. })
-            && matches!(cmd.phase, Phase::Approach | Phase::Descend);
+        // Lining up the open hand over a tight grasp: a stiffer horizontal boost (a can nearly
+        // as wide as the open hand leaves 3-4 mm, about the steady error of the plain boost).
+        let lining_up = tight && matches!(cmd.phase, Phase::Approach | Phase::Descend);
         let bxy = if lining_up { FINE_BOOST } else { BOOST };
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
         self.finish(
@@ -240,7 +245,7 @@ impl GoalExpert {
         object: &str,
         destination: &Destination,
         inside: bool,
-    ) -> Option<Command> {
+    ) -> Option<(Command, bool)> {
         let pose = obs.object(object)?;
         let closing_dir = [hand.closing_yaw.cos(), hand.closing_yaw.sin()];
         let g = &self.geometry[object];
@@ -282,12 +287,13 @@ impl GoalExpert {
             Phase::Approach | Phase::Descend => view.yaw_error,
             _ => 0.0,
         };
-        Some(Command {
+        let command = Command {
             phase,
             goal,
             gripper,
             yaw_error,
-        })
+        };
+        Some((command, view.clearance < TIGHT))
     }
 
     fn obstacles(&self, obs: &Observation, object: &str) -> Vec<([f32; 3], [f32; 3])> {
