@@ -319,7 +319,7 @@ mod tests {
         // Behind an object: 1.4 cm past its half extent, on the -u side.
         let (pp, lo, hi) = object_push_point(c, u, 0.04, 0.92, false);
         assert!((pp[1] + 0.054).abs() < 1e-6 && pp[0].abs() < 1e-6, "{pp:?}");
-        assert!(lo < -0.054 && hi < -0.03 && lo < hi, "{lo} {hi}");
+        assert!(lo < -0.054 && (hi + 0.03).abs() < 1e-6, "{lo} {hi}");
         // Inside a 7.5 cm dish: on the +u side, short of the rim.
         let (pp, lo, hi) = object_push_point(c, u, 0.075, 0.915, true);
         assert!(pp[1] > 0.02 && pp[1] < 0.075 - 0.03, "{pp:?}");
