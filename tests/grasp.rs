@@ -15,6 +15,11 @@ fn panda_lifts_and_holds_the_cube_without_slip() {
     lift_and_hold("tests/data/panda_grasp_cube.toml");
 }
 
+#[test]
+fn panda_lifts_and_holds_the_cube_under_imported_scene_physics() {
+    lift_and_hold("tests/data/panda_grasp_cube_libero_physics.toml");
+}
+
 /// Grasps the 4 cm cube of `scene` from above, lifts it 10 cm and holds it for 5 s.
 fn lift_and_hold(scene: &str) {
     let (mut env, mut obs) = env(scene, 0);

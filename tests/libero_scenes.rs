@@ -63,8 +63,12 @@ fn all_130_tasks_reset_sampled_and_at_init_state_0() {
 /// with the table, the objects and the robot.
 #[test]
 fn articulated_fixture_self_pairs_never_enter_the_broad_phase() {
-    // libero_spatial[0]: a wooden cabinet with three drawers, a stove with its knob.
-    let mut env = env_for("libero_spatial", 0);
+    // libero_spatial[0]: a wooden cabinet with three drawers, a stove with its knob. With
+    // Rapier's 2 cm prediction distance (the scene's 5 mm pairs no part with the table).
+    let path = scene_path(Path::new("scenes/libero"), "libero_spatial", 0).unwrap();
+    let mut scene = Scene::load(&path).unwrap();
+    scene.spec.physics.prediction_distance = None;
+    let mut env = TabletopEnv::new(Arc::new(scene)).unwrap();
     env.reset(Some(0), Some(&init_state(0))).unwrap();
     env.step(&DUMMY_ACTION).unwrap();
     let w = env.world().unwrap();

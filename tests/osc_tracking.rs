@@ -24,9 +24,13 @@ fn held_goal_is_reached_within_one_second() {
         [0.0, 0.0, -0.8, 0.0, 0.0, 0.0, -1.0],
         [0.2, 0.2, 0.0, 0.2, -0.2, 0.3, -1.0],
     ];
-    for (scene, action) in ["scenes/piper_red_cube.toml", "scenes/panda_cube.toml"]
-        .into_iter()
-        .flat_map(|s| actions.map(|a| (s, a)))
+    for (scene, action) in [
+        "scenes/piper_red_cube.toml",
+        "scenes/panda_cube.toml",
+        "tests/data/panda_grasp_cube_libero_physics.toml",
+    ]
+    .into_iter()
+    .flat_map(|s| actions.map(|a| (s, a)))
     {
         let (mut env, _) = env(scene, 0);
         env.step(&action).expect("step"); // sets the goal, then 50 ms of tracking
@@ -69,6 +73,7 @@ fn zero_action_holds_the_grasp_site_for_ten_seconds() {
         "scenes/piper_red_cube.toml",
         "scenes/libero_spatial_0.toml",
         "scenes/panda_cube.toml",
+        "tests/data/panda_grasp_cube_libero_physics.toml",
     ] {
         let (mut env, obs) = env(scene, 3);
         let start = obs.grasp_site_position;

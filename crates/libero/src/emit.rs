@@ -98,6 +98,10 @@ pub fn predicate_name(bddl: &str) -> &'static str {
     }
 }
 
+/// The `[physics]` table of every imported scene: the speed settings measured in
+/// crates/sim/README.md ("Simulation cost"); hand-written scenes have none.
+const PHYSICS: &str = "\n# Speed settings of imported scenes (crates/sim/README.md, \"Simulation cost\")\n[physics]\nsolver_iterations = 1\nprediction_distance = 0.005\nsleep_after = 0.05\nwake_near_robot = true\n";
+
 /// The scene file of `task`; `init_states` is the init-state file name next to it.
 pub fn scene_toml(
     task: &Task,
@@ -135,6 +139,7 @@ pub fn scene_toml(
     let _ = writeln!(o, "base_yaw = {}", f(yaw(&task.robot_base)));
     let _ = writeln!(o, "initial_joints = {}", arr(&PANDA_INIT_QPOS));
     let _ = writeln!(o, "initial_gripper = -1.0\nosc_uncouple_pos_ori = true");
+    o.push_str(PHYSICS);
     let _ = writeln!(
         o,
         "\n# {} ({}), support surface at z = {}",

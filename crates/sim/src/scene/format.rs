@@ -51,6 +51,9 @@ pub struct SceneFile {
     /// selected with `reset(seed, {"init_state": k})`.
     #[serde(default)]
     pub init_states: Option<String>,
+    /// Solver and sleep settings (absent: the defaults every hand-written scene uses).
+    #[serde(default)]
+    pub physics: super::PhysicsSpec,
 }
 
 /// Robot placement and initial configuration.

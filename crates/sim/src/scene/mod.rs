@@ -3,6 +3,7 @@
 mod checks;
 mod format;
 mod format_imported;
+mod physics;
 mod profile;
 mod validate;
 mod validate_goal;
@@ -10,6 +11,7 @@ pub use checks::inscribed_radius as validate_inscribed_radius;
 
 pub use format::*;
 pub use format_imported::*;
+pub use physics::PhysicsSpec;
 pub use profile::{
     ClosingAxis, ExpertProfile, FrameProfile, GripperProfile, JointProfile, OscProfile,
     RobotProfile, profile_path,

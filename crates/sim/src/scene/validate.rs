@@ -32,6 +32,7 @@ pub(crate) fn validate(s: &SceneFile) -> Result<(), Issue> {
             Some("initial_gripper"),
         ));
     }
+    s.physics.validate()?;
     let t = &s.table;
     positive("table.size", &t.size, "[table]")?;
     finite("table.top_height", &[t.top_height], "[table]")?;

@@ -7,6 +7,7 @@ mod build;
 #[cfg(test)]
 mod coriolis_tests;
 mod init_state;
+mod physics;
 mod placement;
 mod shapes;
 mod tools;
@@ -144,6 +145,7 @@ impl World {
             .zip(poses)
             .map(|(o, p)| build::object(&mut phys, o, p))
             .collect();
+        physics::apply(&mut phys, &spec.physics);
 
         let r = &spec.robot;
         let base = Pose::from_parts(
@@ -385,6 +387,9 @@ impl World {
         self.robot
             .apply_arm_torques(&mut self.phys.multibody_joints, tau.as_slice());
         self.phys.step();
+        if self.scene.spec.physics.wake_near_robot {
+            self.wake_robot_neighbourhood();
+        }
         self.time += PHYSICS_DT as f64;
         clipped
     }
