@@ -89,6 +89,11 @@ pub(crate) struct RenderState {
     bind_group: Option<wgpu::BindGroup>,
     targets: HashMap<(u32, u32), Target>,
     floor: Arc<Mesh>,
+    /// Per-camera culling on the CPU (`cull.rs`); off only to check that it changes no pixel.
+    pub(crate) cull: bool,
+    /// The triangles each camera draws, camera after camera (the index buffer).
+    camera_indices: Vec<u32>,
+    clip: Vec<phaselora_sim::rapier3d::glamx::Vec4>,
 }
 
 struct CameraJob {
@@ -96,7 +101,7 @@ struct CameraJob {
     name: String,
     size: (u32, u32),
     layer: u32,
-    /// The world's range of `indices`.
+    /// The camera's range of `camera_indices`.
     triangles: Range<u32>,
 }
 
@@ -112,6 +117,9 @@ impl RenderState {
             bind_group: None,
             targets: HashMap::new(),
             floor: Arc::new(Mesh::default()),
+            cull: true,
+            camera_indices: Vec::new(),
+            clip: Vec::new(),
         };
         let floor = Cuboid::new(Vec3::new(FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, 0.005));
         state.floor = state.mesh(&floor);
@@ -147,11 +155,13 @@ impl RenderState {
     ) -> Result<Vec<Vec<(String, RgbImage)>>, RenderError> {
         self.vertices.clear();
         self.indices.clear();
+        self.camera_indices.clear();
         let mut uniforms: Vec<u8> = Vec::new();
         let mut cameras: Vec<CameraJob> = Vec::new();
         let mut layers: HashMap<(u32, u32), u32> = HashMap::new();
         for (w, (world, specs)) in jobs.iter().enumerate() {
-            let first = self.indices.len() as u32;
+            let first = self.indices.len();
+            let first_vertex = self.vertices.len();
             // Nearest things first (the robot and objects come last in the world's list, the
             // table first, the floor is last of all) so that the depth test rejects hidden
             // fragments before they are shaded.
@@ -168,9 +178,23 @@ impl RenderState {
                 floor,
                 FLOOR_COLOR,
             );
-            let range = first..self.indices.len() as u32;
             for spec in specs.iter() {
                 let view = CameraView::from_spec(spec, world)?;
+                let start = self.camera_indices.len() as u32;
+                let world_indices = &self.indices[first..];
+                if self.cull {
+                    crate::cull::visible_triangles(
+                        view.view_projection(),
+                        self.vertices[first_vertex..].iter().map(|v| v.position),
+                        first_vertex as u32,
+                        world_indices,
+                        &mut self.clip,
+                        &mut self.camera_indices,
+                    );
+                } else {
+                    self.camera_indices.extend_from_slice(world_indices);
+                }
+                let range = start..self.camera_indices.len() as u32;
                 let size = (view.width, view.height);
                 let layer = layers.entry(size).or_insert(0);
                 let block = CameraUniform {
@@ -217,7 +241,7 @@ impl RenderState {
         self.vertex_buffer
             .upload(gpu, bytemuck::cast_slice(&self.vertices));
         self.index_buffer
-            .upload(gpu, bytemuck::cast_slice(&self.indices));
+            .upload(gpu, bytemuck::cast_slice(&self.camera_indices));
         let regrown = self.uniform_buffer.upload(gpu, &uniforms);
         if regrown || self.bind_group.is_none() {
             self.bind_group = Some(self.bind_group(gpu));

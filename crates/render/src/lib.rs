@@ -20,6 +20,7 @@
 
 mod batch;
 pub mod camera;
+mod cull;
 pub mod error;
 mod gpu;
 mod mesh;

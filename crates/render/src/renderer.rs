@@ -54,6 +54,14 @@ impl Renderer {
         &self.shared.gpu
     }
 
+    /// Switches the per-camera CPU culling (`cull.rs`, on by default) for every clone of this
+    /// handle; off only to check that culling changes no pixel.
+    pub fn set_cpu_culling(&self, on: bool) {
+        if let Ok(mut state) = self.shared.state.lock() {
+            state.cull = on;
+        }
+    }
+
     /// Renders `cameras` of one world (one queue submission).
     pub fn render_cameras(
         &self,
