@@ -23,7 +23,7 @@ fn imported(suite: &str) -> TabletopEnv {
 #[test]
 fn culling_changes_no_pixel() {
     let Some(r) = renderer() else { return };
-    let mut envs = vec![
+    let mut envs = [
         env("libero_spatial_0.toml", 3),
         env("piper_red_cube.toml", 1),
         env("piper_real/02_cuboid.toml", 0),
