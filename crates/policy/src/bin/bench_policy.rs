@@ -14,6 +14,7 @@ use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
 use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
 use phaselora_policy::inference::policy::Policy;
+use phaselora_policy::kernels::gru_kernel::input::set_dense_only;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use phaselora_policy::train::loss::with_router_overlap;
@@ -38,7 +39,9 @@ struct Args {
     batch_size: usize,
     /// Comma-separated adapters (default: all, plus the dense pretraining step `pretrain`);
     /// `<adapter>:no_overlap` adds that adapter with the router run after the prefix transformer
-    /// instead of beside it (`PHASELORA_ROUTER_OVERLAP=0` for one variant, timed in the same rounds).
+    /// instead of beside it (`PHASELORA_ROUTER_OVERLAP=0` for one variant, timed in the same rounds);
+    /// `<adapter>:dense_router_input` (after any `:no_overlap`) runs the router's GRU input side
+    /// on its dense path instead of the factored one.
     #[arg(long)]
     adapters: Option<String>,
     /// Prefix / expert ranks.
@@ -128,9 +131,15 @@ fn main() -> Result<()> {
         // `<adapter>:no_overlap`: the same adapter with the router run after the prefix
         // transformer on the calling thread (`train::loss::with_router_overlap`), timed in the
         // same rounds as the default.
-        let (kind_name, overlap) = match name.strip_suffix(":no_overlap") {
+        // `<adapter>:dense_router_input`: the router's input side on its dense path
+        // (`kernels::gru_kernel::input::set_dense_only`) instead of the factored one.
+        let (kind_name, dense_input) = match name.strip_suffix(":dense_router_input") {
+            Some(k) => (k, true),
+            None => (name.as_str(), false),
+        };
+        let (kind_name, overlap) = match kind_name.strip_suffix(":no_overlap") {
             Some(k) => (k, Some(false)),
-            None => (name.as_str(), None),
+            None => (kind_name, None),
         };
         let (trainer, cfg) = if kind_name == "pretrain" {
             (
@@ -152,7 +161,7 @@ fn main() -> Result<()> {
         variants.push((
             name.clone(),
             trainer,
-            overlap,
+            (overlap, dense_input),
             policy,
             Vec::new(),
             Vec::new(),
@@ -160,12 +169,14 @@ fn main() -> Result<()> {
     }
     // Training steps, round-robin over the variants (run 0 is a warm-up).
     for run in 0..=runs {
-        for (_, trainer, overlap, _, train_ms, _) in variants.iter_mut() {
+        for (_, trainer, (overlap, dense_input), _, train_ms, _) in variants.iter_mut() {
+            set_dense_only(*dense_input);
             let t = Instant::now();
             match overlap {
                 Some(on) => with_router_overlap(*on, || trainer.step_on_batch(&batch_ad))?,
                 None => trainer.step_on_batch(&batch_ad)?,
             };
+            set_dense_only(false);
             if run > 0 {
                 train_ms.push(t.elapsed().as_secs_f64() * 1e3);
             }

@@ -18,6 +18,7 @@
 //! backward).
 
 pub(crate) mod adamw;
+pub(crate) mod avx2_gemm;
 pub(crate) mod flex_io;
 pub mod geglu_op;
 pub mod gru_kernel;

@@ -141,12 +141,6 @@ fn small_gemm_avx512(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut
     small_gemm_body(m, n, k, a, b, c)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn small_gemm_avx2(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    small_gemm_body(m, n, k, a, b, c)
-}
-
 /// [`small_gemm_body`] for CPUs with FMA (AVX-512 or AVX2); `false` (nothing written) when the
 /// shape or the CPU does not fit, so that the caller uses `gemm`.
 pub(crate) fn small_gemm(
@@ -158,17 +152,20 @@ pub(crate) fn small_gemm(
     b: &[f32],
     c: &mut [f32],
 ) -> bool {
-    if !n.is_multiple_of(NR) || a.len() < m * k || b.len() < k * n || c.len() < m * n {
+    if a.len() < m * k || b.len() < k * n || c.len() < m * n {
         return false;
     }
     match isa {
         // SAFETY: the CPU has the features (checked by `isa()`; AVX-512F and AVX2 CPUs have FMA,
         // which `isa()` also checks).
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { small_gemm_avx512(m, n, k, a, b, c) },
+        Isa::Avx512 if n.is_multiple_of(NR) => unsafe { small_gemm_avx512(m, n, k, a, b, c) },
+        // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { small_gemm_avx2(m, n, k, a, b, c) },
-        Isa::Base => return false,
+        Isa::Avx2 if n.is_multiple_of(super::avx2_gemm::NR) => unsafe {
+            super::avx2_gemm::matmul(m, n, k, a, b, c)
+        },
+        _ => return false,
     }
     true
 }
@@ -202,7 +199,7 @@ mod tests {
         }
         assert!(
             !small_gemm(isa(), m, 63, k, &a, &b, &mut c),
-            "width not a multiple of 32"
+            "width not a multiple of 16"
         );
     }
 }

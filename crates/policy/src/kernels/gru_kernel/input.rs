@@ -43,10 +43,26 @@ pub struct InputParams<'a> {
     pub b_i: &'a [f32],
 }
 
-/// The GRU inputs `x = m ⊙ u` of the forward pass, `[rows, h]` (what the backward pass needs).
+/// What the backward pass needs: the GRU inputs `x = m ⊙ u` of the forward pass, `[rows, h]`
+/// (dense path), or the factored path's tape ([`super::input_factored`]).
 #[derive(Clone, Debug, Default)]
 pub struct InputTape {
     x: Vec<f32>,
+    pub(super) factored: Option<super::input_factored::Factored>,
+}
+
+static DENSE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Makes [`forward`] take the dense path for every mask in this process (`false`, the default:
+/// the factored path of [`super::input_factored`] for masks of the values `{0, σ}` and for no
+/// mask). The A/B switch of the benchmarks (`bench_policy`'s `<adapter>:dense_router_input`).
+pub fn set_dense_only(on: bool) {
+    DENSE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn dense_only() -> bool {
+    DENSE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        || std::env::var_os("PHASELORA_ROUTER_DENSE_INPUT").is_some_and(|v| v == "1")
 }
 
 /// Input-side gradients.
@@ -95,6 +111,32 @@ pub fn forward(
     assert_eq!(prm.c.len(), d.batch * h, "router input: c shape");
     assert_eq!(prm.w_i.len(), h * g, "router input: W_i shape");
     assert_eq!(prm.b_i.len(), g, "router input: b_i shape");
+    if let Some(m) = mask {
+        assert_eq!(m.len(), n * h, "router input: mask shape");
+    }
+    if !dense_only()
+        && let Some(st) = super::input_factored::structure(mask, n, h)
+    {
+        let (gx, t) = super::input_factored::forward(d, f, prm, st);
+        return (
+            gx,
+            InputTape {
+                x: Vec::new(),
+                factored: Some(t),
+            },
+        );
+    }
+    forward_dense(d, f, prm, mask)
+}
+
+/// [`forward`]'s dense path (any mask): `x = m ⊙ u` and one `[rows, h] × [h, 3h]` product.
+pub(crate) fn forward_dense(
+    d: InputDims,
+    f: &[f32],
+    prm: &InputParams,
+    mask: Option<&[f32]>,
+) -> (Vec<f32>, InputTape) {
+    let (n, fd, h, g) = (d.rows(), d.features, d.hidden, d.gates());
     let mut x = Vec::with_capacity(n * h);
     for row in 0..n {
         let s = row / d.steps;
@@ -107,7 +149,6 @@ pub fn forward(
     }
     matmul(n, h, fd, &mut x, true, rm(f, fd), rm(prm.p, h));
     if let Some(m) = mask {
-        assert_eq!(m.len(), n * h, "router input: mask shape");
         x.iter_mut().zip(m).for_each(|(v, m)| *v *= m);
     }
     let mut gx = Vec::with_capacity(n * g);
@@ -115,7 +156,7 @@ pub fn forward(
         gx.extend_from_slice(prm.b_i);
     }
     matmul(n, g, h, &mut gx, true, rm(&x, h), rm(prm.w_i, g));
-    (gx, InputTape { x })
+    (gx, InputTape { x, factored: None })
 }
 
 /// Gradients of the input side from `dgx: [rows, 3h]` (the features get none).
@@ -129,6 +170,9 @@ pub fn backward(
 ) -> InputGrads {
     let (n, fd, h, g, b) = (d.rows(), d.features, d.hidden, d.gates(), d.batch);
     assert_eq!(dgx.len(), n * g, "router input: dgx shape");
+    if let Some(t) = &tape.factored {
+        return super::input_factored::backward(d, f, prm, t, dgx);
+    }
     assert_eq!(tape.x.len(), n * h, "router input: tape shape");
     // ∂W_i = xᵀ dgx, ∂b_i = Σ_rows dgx
     let mut dw = vec![0.0f32; h * g];

@@ -136,3 +136,99 @@ fn input_backward_matches_finite_differences() {
     check("W_i", &g.w_i, |c| &mut c.w_i);
     check("b_i", &g.b_i, |c| &mut c.b_i);
 }
+
+/// A case with an inverted-dropout mask `{0, 1/0.9}` (every 9th entry dropped) and none.
+fn binary_case(seed: u64) -> Case {
+    let mut c = case(seed);
+    c.mask = (0..c.mask.len())
+        .map(|i| if i % 9 == 4 { 0.0 } else { 1.0 / 0.9 })
+        .collect();
+    c
+}
+
+#[test]
+fn factored_path_is_taken_only_for_two_valued_masks() {
+    use super::input_factored::structure;
+    let (c, b) = (case(3), binary_case(3));
+    let (n, h) = (12, 6);
+    assert!(
+        structure(Some(&c.mask), n, h).is_none(),
+        "0.5 entries: dense"
+    );
+    let (scale, start, cols) = structure(Some(&b.mask), n, h).expect("two-valued");
+    assert_eq!(scale, 1.0 / 0.9);
+    assert_eq!(cols.len(), (0..n * h).filter(|i| i % 9 == 4).count());
+    assert_eq!(start.len(), n + 1);
+    assert!(structure(None, n, h).is_some());
+    assert!(
+        structure(Some(&vec![0.0; n * h]), n, h).is_none(),
+        "mostly dropped: dense"
+    );
+}
+
+#[test]
+fn factored_forward_matches_the_reference_and_the_dense_path() {
+    for keep_all in [false, true] {
+        let mut c = binary_case(6);
+        if keep_all {
+            c.mask = vec![1.0; c.mask.len()];
+        }
+        let m = (!keep_all).then_some(c.mask.as_slice());
+        let (got, tape) = forward(c.d, &c.f, &params(&c), m);
+        assert!(tape.factored.is_some(), "factored path taken");
+        let (dense_gx, _) = forward_dense(c.d, &c.f, &params(&c), m);
+        for ((a, b), r) in got.iter().zip(&dense_gx).zip(dense(&c)) {
+            assert!((a - r).abs() < 1e-5 * (1.0 + r.abs()), "{a} vs {r}");
+            assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} vs dense {b}");
+        }
+    }
+}
+
+#[test]
+fn factored_backward_matches_the_dense_path_and_finite_differences() {
+    let c = binary_case(7);
+    let (d, n) = (c.d, c.d.batch * c.d.steps);
+    let m = Some(c.mask.as_slice());
+    let mut rng = SeededRng::new(11);
+    let dgx = rand(&mut rng, n * 3 * d.hidden);
+    let (_, tape) = forward(d, &c.f, &params(&c), m);
+    assert!(tape.factored.is_some());
+    let g = backward(d, &c.f, &params(&c), m, &tape, &dgx);
+    let (_, dense_tape) = forward_dense(d, &c.f, &params(&c), m);
+    let gd = backward(d, &c.f, &params(&c), m, &dense_tape, &dgx);
+    for (name, a, b) in [
+        ("P", &g.p, &gd.p),
+        ("b_p", &g.b_p, &gd.b_p),
+        ("c", &g.c, &gd.c),
+        ("W_i", &g.w_i, &gd.w_i),
+        ("b_i", &g.b_i, &gd.b_i),
+    ] {
+        assert_eq!(a.len(), b.len(), "{name}");
+        for (i, (x, y)) in a.iter().zip(b.iter()).enumerate() {
+            assert!(
+                (x - y).abs() < 1e-5 * (1.0 + y.abs()),
+                "{name}[{i}]: {x} vs {y}"
+            );
+        }
+    }
+    // And against central differences of the factored forward.
+    let loss = |cc: &Case| -> f64 {
+        forward(d, &cc.f, &params(cc), m)
+            .0
+            .iter()
+            .zip(&dgx)
+            .map(|(a, b)| (*a as f64) * (*b as f64))
+            .sum()
+    };
+    let mut cc = binary_case(7);
+    for i in 0..cc.w_i.len() {
+        let base = cc.w_i[i];
+        cc.w_i[i] = base + 0.5;
+        let up = loss(&cc);
+        cc.w_i[i] = base - 0.5;
+        let down = loss(&cc);
+        cc.w_i[i] = base;
+        let fd = (up - down) as f32;
+        assert!((fd - g.w_i[i]).abs() < 1e-3 * (1.0 + fd.abs()), "W_i[{i}]");
+    }
+}

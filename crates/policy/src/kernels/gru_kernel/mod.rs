@@ -14,6 +14,7 @@ use crate::kernels::host_gemm::{View, matmul};
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
 
 pub mod input;
+mod input_factored;
 
 /// Samples per independent work item. Fixed (not derived from the thread count), so results are
 /// bitwise the same on any number of threads.
