@@ -490,3 +490,82 @@ fn probe_router_pieces() {
         .unwrap()
         .install(|| run("one thread, CPU", true));
 }
+
+/// Numerics probe (ignored): 20 PhaseLoRA training steps (`small`, batch 32, seed 0) with the
+/// router's GRU input side on its factored path (default) and on the dense path
+/// (`kernels::gru_kernel::input::set_dense_only`), side by side: the loss of every step and the
+/// largest relative difference of any trainable parameter at the end.
+#[test]
+#[ignore]
+fn probe_factored_vs_dense_router_input_training() {
+    use phaselora_policy::kernels::gru_kernel::input::set_dense_only;
+    use phaselora_policy::train::{TrainConfig, Trainer};
+    let ad = Device::flex().autodiff();
+    let (_d, set) = synth("probe_numerics", 4, 40);
+    let mut base = PolicyConfig::preset(
+        "small",
+        vec!["base".into(), "wrist".into()],
+        3,
+        set.tokenizer.vocab_size(),
+    )
+    .unwrap();
+    base.max_text_len = set.tokenizer.max_len;
+    let idx: Vec<(usize, usize)> = (0..32)
+        .map(|i| set.index[(i * 7) % set.index.len()])
+        .collect();
+    let batch = set.batch(&base, &idx, None, &ad).unwrap();
+    let mut cfg = base.clone();
+    cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
+    let tc = TrainConfig {
+        batch_size: 32,
+        augment: false,
+        warmup: 0,
+        lr: 1e-3,
+        ..TrainConfig::default()
+    };
+    let make = || {
+        let m = VlaModel::new(&base, 0, &ad).with_random_modulation(0.05, 0);
+        Trainer::finetune(m, cfg.clone(), tc.clone(), &ad).unwrap()
+    };
+    let (mut fa, mut de) = (make(), make());
+    let mut worst_loss = 0.0f64;
+    for step in 0..20 {
+        set_dense_only(false);
+        let a = fa.step_on_batch(&batch).unwrap().loss;
+        set_dense_only(true);
+        let b = de.step_on_batch(&batch).unwrap().loss;
+        set_dense_only(false);
+        let rel = ((a - b).abs() / b.abs().max(1e-12)) as f64;
+        worst_loss = worst_loss.max(rel);
+        println!("step {step}: loss factored {a:.7} dense {b:.7} (rel diff {rel:.2e})");
+    }
+    struct Values(Vec<Vec<f32>>);
+    impl burn::module::ModuleVisitor for Values {
+        fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+            self.0.push(host_vec(p.val()));
+        }
+    }
+    let values = |m: &VlaModel| {
+        let mut v = Values(Vec::new());
+        burn::module::Module::visit(m, &mut v);
+        v.0
+    };
+    let names = phaselora_policy::util::model_io::list_params(&fa.model);
+    let (va, vb) = (values(&fa.model), values(&de.model));
+    let mut worst = (0.0f32, String::new());
+    for ((a, b), n) in va.iter().zip(&vb).zip(&names) {
+        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-12);
+        let d = a
+            .iter()
+            .zip(b)
+            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+            / scale;
+        if d > worst.0 {
+            worst = (d, n.path.clone());
+        }
+    }
+    println!(
+        "worst loss rel diff {worst_loss:.2e}; worst parameter rel diff {:.2e} ({})",
+        worst.0, worst.1
+    );
+}

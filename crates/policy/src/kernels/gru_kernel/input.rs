@@ -53,9 +53,10 @@ pub struct InputTape {
 
 static DENSE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Makes [`forward`] take the dense path for every mask in this process (`false`, the default:
+/// Makes [`backward`] take the dense path for every mask in this process (`false`, the default:
 /// the factored path of [`super::input_factored`] for masks of the values `{0, σ}` and for no
-/// mask). The A/B switch of the benchmarks (`bench_policy`'s `<adapter>:dense_router_input`).
+/// mask; the switch is read by [`forward`], which records the tape). The A/B switch of the
+/// benchmarks (`bench_policy`'s `<adapter>:dense_router_input`).
 pub fn set_dense_only(on: bool) {
     DENSE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
 }
@@ -114,27 +115,28 @@ pub fn forward(
     if let Some(m) = mask {
         assert_eq!(m.len(), n * h, "router input: mask shape");
     }
-    if !dense_only()
-        && let Some(st) = super::input_factored::structure(mask, n, h)
-    {
-        let (gx, t) = super::input_factored::forward(d, f, prm, st);
-        return (
-            gx,
-            InputTape {
-                x: Vec::new(),
-                factored: Some(t),
-            },
-        );
-    }
-    forward_dense(d, f, prm, mask)
+    forward_impl(d, f, prm, mask, !dense_only())
 }
 
-/// [`forward`]'s dense path (any mask): `x = m ⊙ u` and one `[rows, h] × [h, 3h]` product.
+/// The forward product (any mask): `x = m ⊙ u` and one `[rows, h] × [h, 3h]` product (factoring
+/// it like the backward pass was measured no faster: this dense product runs at ~38 GMAC/s).
+#[cfg(test)]
 pub(crate) fn forward_dense(
     d: InputDims,
     f: &[f32],
     prm: &InputParams,
     mask: Option<&[f32]>,
+) -> (Vec<f32>, InputTape) {
+    forward_impl(d, f, prm, mask, false)
+}
+
+/// The forward product; with `factored`, the factored backward's tape where the mask allows.
+fn forward_impl(
+    d: InputDims,
+    f: &[f32],
+    prm: &InputParams,
+    mask: Option<&[f32]>,
+    factored: bool,
 ) -> (Vec<f32>, InputTape) {
     let (n, fd, h, g) = (d.rows(), d.features, d.hidden, d.gates());
     let mut x = Vec::with_capacity(n * h);
@@ -148,6 +150,12 @@ pub(crate) fn forward_dense(
         );
     }
     matmul(n, h, fd, &mut x, true, rm(f, fd), rm(prm.p, h));
+    // x = u here: the factored tape keeps u at the dropped entries.
+    let tape = if factored {
+        super::input_factored::capture(mask, &x, prm, n, h)
+    } else {
+        None
+    };
     if let Some(m) = mask {
         x.iter_mut().zip(m).for_each(|(v, m)| *v *= m);
     }
@@ -156,7 +164,16 @@ pub(crate) fn forward_dense(
         gx.extend_from_slice(prm.b_i);
     }
     matmul(n, g, h, &mut gx, true, rm(&x, h), rm(prm.w_i, g));
-    (gx, InputTape { x, factored: None })
+    match tape {
+        Some(t) => (
+            gx,
+            InputTape {
+                x: Vec::new(),
+                factored: Some(t),
+            },
+        ),
+        None => (gx, InputTape { x, factored: None }),
+    }
 }
 
 /// Gradients of the input side from `dgx: [rows, 3h]` (the features get none).

@@ -1,15 +1,15 @@
-//! The router's GRU input side for a dropout mask of two values `{0, σ}` (inverted dropout), with
-//! the product `x W_i` factored through the history projection.
+//! The backward pass of the router's GRU input side for a dropout mask of two values `{0, σ}`
+//! (inverted dropout) or none, factored through the history projection.
 //!
-//! With `u_r = f_r P + bc_s` (`bc_s = b_p + c_s`) and the mask `m = σ (1 − d)` (`d` marks the
-//! dropped entries, ~10 % in training),
-//! `gx_r = σ (f_r Q + e_s − Σ_{j dropped} u_rj W_i[j, :]) + b_i` with `Q = P W_i` (`[F, 3h]`) and
-//! `e = bc W_i` (`[b, 3h]`): the dense `[rows, h] × [h, 3h]` product (`rows = b · t`, 960 × 128 ×
-//! 384 at the `small` training shapes) becomes one of inner size `F = 23` plus one row of `W_i`
-//! per dropped entry. The backward pass is factored the same way (no `[rows, h] × [h, 3h]` or
-//! `[rows, 3h] × [3h, h]` product either): about a sixth of the dense side's multiply-adds. Same
-//! maths as [`super::input`]'s dense path, not the same rounding (differences ~1e-6 relative,
-//! tested against it).
+//! The forward pass ([`super::input::forward`]) is `gx_r = (m_r ⊙ u_r) W_i + b_i` with
+//! `u_r = f_r P + bc_s` (`bc_s = b_p + c_s`). With `m = σ (1 − d)` (`d` marks the dropped
+//! entries, ~10 % in training) this is `σ (f_r Q + e_s − Σ_{j dropped} u_rj W_i[j, :]) + b_i`
+//! with `Q = P W_i` (`[F, 3h]`) and `e = bc W_i` (`[b, 3h]`), so the gradients need no
+//! `[rows, 3h] × [3h, h]` or `[h, rows] × [rows, 3h]` product (`rows = b · t`, 960 at the
+//! `small` training shapes): `∂Q = fᵀ dy`, `∂e_s = Σ_{r ∈ s} dy_r`, one `W_i` row update and one
+//! dot product per dropped entry, and small products with `P`, `bc` and `W_i` (`dy = σ dgx`).
+//! About a fifth of the dense backward's multiply-adds. Same maths as the dense backward, not
+//! the same rounding (differences ~1e-6 relative, tested against it).
 
 use super::input::{InputDims, InputGrads, InputParams};
 use crate::kernels::host_gemm::{View, matmul};
@@ -31,31 +31,71 @@ pub(crate) struct Factored {
     bc: Vec<f32>,
 }
 
-/// The structure of `mask` (`[rows, h]`, `None`: no dropout) if it takes only the values 0 and
-/// one σ and drops at most half of the entries: `(σ, row starts, dropped columns)`.
-pub(crate) fn structure(mask: Option<&[f32]>, rows: usize, h: usize) -> Option<Structure> {
+/// The factored tape for `mask` (`[rows, h]`, `None`: no dropout) if it takes only the values 0
+/// and one σ and drops at most half of the entries, read in one pass with the pre-mask inputs
+/// `u: [rows, h]`; `None` otherwise (the dense backward then runs).
+pub(crate) fn capture(
+    mask: Option<&[f32]>,
+    u: &[f32],
+    prm: &InputParams,
+    rows: usize,
+    h: usize,
+) -> Option<Factored> {
+    let bc = || -> Vec<f32> {
+        prm.c
+            .chunks_exact(h)
+            .flat_map(|c| c.iter().zip(prm.b_p).map(|(c, b)| c + b))
+            .collect()
+    };
     let Some(m) = mask else {
-        return Some((1.0, vec![0; rows + 1], Vec::new()));
+        return Some(Factored {
+            scale: 1.0,
+            start: vec![0; rows + 1],
+            cols: Vec::new(),
+            u: Vec::new(),
+            bc: bc(),
+        });
     };
     let scale = m.iter().copied().find(|&v| v != 0.0).unwrap_or(1.0);
     let mut start = Vec::with_capacity(rows + 1);
-    let mut cols = Vec::new();
+    let (mut cols, mut ud) = (Vec::new(), Vec::new());
     start.push(0u32);
-    for row in m.chunks_exact(h) {
-        for (j, &v) in row.iter().enumerate() {
-            if v == 0.0 {
-                cols.push(j as u32);
-            } else if v != scale {
+    for (mr, ur) in m.chunks_exact(h).zip(u.chunks_exact(h)) {
+        // Eight entries at a time: a bit mask of the dropped ones (no branch per entry).
+        for (q, (mc, uc)) in mr.chunks(8).zip(ur.chunks(8)).enumerate() {
+            let (mut zeros, mut bad) = (0u32, false);
+            for (k, &v) in mc.iter().enumerate() {
+                zeros |= ((v == 0.0) as u32) << k;
+                bad |= v != 0.0 && v != scale;
+            }
+            if bad {
                 return None;
+            }
+            while zeros != 0 {
+                let k = zeros.trailing_zeros() as usize;
+                cols.push((q * 8 + k) as u32);
+                ud.push(uc[k]);
+                zeros &= zeros - 1;
             }
         }
         start.push(cols.len() as u32);
     }
-    (cols.len() * 2 <= rows * h).then_some((scale, start, cols))
+    (cols.len() * 2 <= rows * h).then(|| Factored {
+        scale,
+        start,
+        cols,
+        u: ud,
+        bc: bc(),
+    })
 }
 
-/// `(σ, row starts, dropped columns)` of a two-valued mask.
-pub(crate) type Structure = (f32, Vec<u32>, Vec<u32>);
+impl Factored {
+    /// `(σ, dropped entries)` (for tests).
+    #[cfg(test)]
+    pub(crate) fn summary(&self) -> (f32, usize) {
+        (self.scale, self.cols.len())
+    }
+}
 
 fn rm(data: &[f32], cols: usize) -> View<'_> {
     View {
@@ -95,28 +135,8 @@ fn dot_body(a: &[f32], b: &[f32]) -> f32 {
     acc.iter().sum::<f32>() + tail
 }
 
-/// `o = σ (o + e) + b` over a row.
-#[inline(always)]
-fn finish_row_body(out: &mut [f32], e: &[f32], scale: f32, b: &[f32]) {
-    for ((o, &ev), &bv) in out.iter_mut().zip(e).zip(b) {
-        *o = scale * (*o + ev) + bv;
-    }
-}
-
 simd_dispatch!(axpy_body, axpy_avx512, axpy_avx2, (out: &mut [f32], a: f32, w: &[f32]));
-simd_dispatch!(finish_row_body, finish_row_avx512, finish_row_avx2, (out: &mut [f32], e: &[f32], scale: f32, b: &[f32]));
 
-fn finish_row(isa: Isa, out: &mut [f32], e: &[f32], scale: f32, b: &[f32]) {
-    match isa {
-        // SAFETY: the CPU has the feature (checked by `isa()`).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { finish_row_avx512(out, e, scale, b) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { finish_row_avx2(out, e, scale, b) },
-        Isa::Base => finish_row_body(out, e, scale, b),
-    }
-}
 simd_dispatch!(dot_body, dot_avx512, dot_avx2, (a: &[f32], b: &[f32]) -> f32);
 
 fn axpy(isa: Isa, out: &mut [f32], a: f32, w: &[f32]) {
@@ -141,65 +161,6 @@ fn dot(isa: Isa, a: &[f32], b: &[f32]) -> f32 {
         Isa::Avx2 => unsafe { dot_avx2(a, b) },
         Isa::Base => dot_body(a, b),
     }
-}
-
-/// The factored forward pass: `gx: [rows, 3h]` and the tape.
-pub(crate) fn forward(
-    d: InputDims,
-    f: &[f32],
-    prm: &InputParams,
-    (scale, start, cols): Structure,
-) -> (Vec<f32>, Factored) {
-    let (n, fd, h, b) = (d.batch * d.steps, d.features, d.hidden, d.batch);
-    let g = 3 * h;
-    let isa = isa();
-    let bc: Vec<f32> = prm
-        .c
-        .chunks_exact(h)
-        .flat_map(|c| c.iter().zip(prm.b_p).map(|(c, b)| c + b))
-        .collect();
-    // Q = P W_i, e = bc W_i.
-    let mut q = vec![0.0f32; fd * g];
-    matmul(fd, g, h, &mut q, false, rm(prm.p, h), rm(prm.w_i, g));
-    let mut e = vec![0.0f32; b * g];
-    matmul(b, g, h, &mut e, false, rm(&bc, h), rm(prm.w_i, g));
-    // Per sample (its `t` rows stay in cache): f_r Q, − Σ_dropped u_rj W_i[j, :], then
-    // gx = σ (· + e_s) + b_i.
-    let t = d.steps;
-    let mut gx = vec![0.0f32; n * g];
-    let mut ud = Vec::with_capacity(cols.len());
-    for (s, block) in gx.chunks_exact_mut(t * g).enumerate() {
-        let fb = &f[s * t * fd..(s + 1) * t * fd];
-        if !crate::kernels::simd::small_gemm(isa, t, g, fd, fb, &q, block) {
-            matmul(t, g, fd, block, false, rm(fb, fd), rm(&q, g));
-        }
-        let es = &e[s * g..(s + 1) * g];
-        for (k, out) in block.chunks_exact_mut(g).enumerate() {
-            let row = s * t + k;
-            let fr = &fb[k * fd..(k + 1) * fd];
-            for &j in &cols[start[row] as usize..start[row + 1] as usize] {
-                let j = j as usize;
-                let u = bc[s * h + j]
-                    + fr.iter()
-                        .enumerate()
-                        .map(|(i, &fv)| fv * prm.p[i * h + j])
-                        .sum::<f32>();
-                ud.push(u);
-                axpy(isa, out, -u, &prm.w_i[j * g..(j + 1) * g]);
-            }
-            finish_row(isa, out, es, scale, prm.b_i);
-        }
-    }
-    (
-        gx,
-        Factored {
-            scale,
-            start,
-            cols,
-            u: ud,
-            bc,
-        },
-    )
 }
 
 /// The factored backward pass from `dgx: [rows, 3h]`.

@@ -148,26 +148,32 @@ fn binary_case(seed: u64) -> Case {
 
 #[test]
 fn factored_path_is_taken_only_for_two_valued_masks() {
-    use super::input_factored::structure;
+    use super::input_factored::capture;
     let (c, b) = (case(3), binary_case(3));
     let (n, h) = (12, 6);
+    let u = vec![0.5f32; n * h];
     assert!(
-        structure(Some(&c.mask), n, h).is_none(),
+        capture(Some(&c.mask), &u, &params(&c), n, h).is_none(),
         "0.5 entries: dense"
     );
-    let (scale, start, cols) = structure(Some(&b.mask), n, h).expect("two-valued");
-    assert_eq!(scale, 1.0 / 0.9);
-    assert_eq!(cols.len(), (0..n * h).filter(|i| i % 9 == 4).count());
-    assert_eq!(start.len(), n + 1);
-    assert!(structure(None, n, h).is_some());
+    let t = capture(Some(&b.mask), &u, &params(&b), n, h).expect("two-valued");
+    assert_eq!(
+        t.summary(),
+        (1.0 / 0.9, (0..n * h).filter(|i| i % 9 == 4).count())
+    );
+    assert!(capture(None, &u, &params(&b), n, h).is_some());
+    let zeros = vec![0.0; n * h];
     assert!(
-        structure(Some(&vec![0.0; n * h]), n, h).is_none(),
+        capture(Some(&zeros), &u, &params(&b), n, h).is_none(),
         "mostly dropped: dense"
     );
+    // The dense path keeps x instead.
+    let (_, tape) = forward(c.d, &c.f, &params(&c), Some(&c.mask));
+    assert!(tape.factored.is_none());
 }
 
 #[test]
-fn factored_forward_matches_the_reference_and_the_dense_path() {
+fn a_two_valued_mask_records_the_factored_tape_and_the_same_forward() {
     for keep_all in [false, true] {
         let mut c = binary_case(6);
         if keep_all {
@@ -175,11 +181,11 @@ fn factored_forward_matches_the_reference_and_the_dense_path() {
         }
         let m = (!keep_all).then_some(c.mask.as_slice());
         let (got, tape) = forward(c.d, &c.f, &params(&c), m);
-        assert!(tape.factored.is_some(), "factored path taken");
+        assert!(tape.factored.is_some(), "factored tape recorded");
         let (dense_gx, _) = forward_dense(c.d, &c.f, &params(&c), m);
-        for ((a, b), r) in got.iter().zip(&dense_gx).zip(dense(&c)) {
+        assert_eq!(got, dense_gx, "the forward product is the dense one");
+        for (a, r) in got.iter().zip(dense(&c)) {
             assert!((a - r).abs() < 1e-5 * (1.0 + r.abs()), "{a} vs {r}");
-            assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} vs dense {b}");
         }
     }
 }
