@@ -1,10 +1,11 @@
 //! `c = a b` for small row-major products on AVX2 + FMA, in register blocks of up to 6 rows ×
 //! 16 columns (12 of the 16 `ymm` registers as accumulators), reading `b` in place.
 //!
-//! The shapes are those of the router GRU's per-step products at batch chunks of 16 samples:
-//! `[16, 128] × [128, 384]` (forward, `h W_h`) and `[16, 384] × [384, 128]` (backward,
-//! `dgh W_hᵀ`). `gemm` packs `b` on every call, and the generic 8 × 32 block of
-//! [`super::simd`] needs 32 accumulators, twice what AVX2 has. Every output is the fused
+//! Used (through [`super::simd`]'s `small_gemm`) for the router GRU backward's per-step
+//! `dgh W_hᵀ`, `[16, 384] × [384, 128]` at batch chunks of 16 samples: `gemm` packs `b` on every
+//! call, and the generic 8 × 32 block of [`super::simd`] needs 32 accumulators, twice what AVX2
+//! has. (For the forward's `[16, 128] × [128, 384]` it measured the same as `gemm`, which the
+//! forward keeps; `probe_gru_step_products` below.) Every output is the fused
 //! multiply-add chain `((0 + a₀b₀) + a₁b₁) + …` in `k` order, the same arithmetic as the generic
 //! block, so both give bitwise-identical results.
 

@@ -96,8 +96,9 @@ const MR: usize = 8;
 const NR: usize = 32;
 
 /// `c = a b` for row-major `a: [m, k]`, `b: [k, n]`, `c: [m, n]` with `n` a multiple of 32, in
-/// register blocks of 8 × 32 (16 vector accumulators) with fused multiply-adds, reading `b` in
-/// place. For the GRU backward's per-step `[16, 384] × [384, 128]` product this beat `gemm` on
+/// register blocks of 8 × 32 (16 AVX-512 accumulators; on AVX2 `small_gemm` runs the 6 × 16
+/// blocks of [`super::avx2_gemm`] instead, which give the same bits) with fused multiply-adds,
+/// reading `b` in place. For the GRU backward's per-step `[16, 384] × [384, 128]` product this beat `gemm` on
 /// the transposed `W_h` view (which packs it on every step); for the forward's
 /// `[16, 128] × [128, 384]` it did not, so the forward keeps `gemm`.
 #[inline(always)]
