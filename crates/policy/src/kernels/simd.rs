@@ -96,8 +96,9 @@ const MR: usize = 8;
 const NR: usize = 32;
 
 /// `c = a b` for row-major `a: [m, k]`, `b: [k, n]`, `c: [m, n]` with `n` a multiple of 32, in
-/// register blocks of 8 × 32 (16 vector accumulators) with fused multiply-adds, reading `b` in
-/// place. For the GRU backward's per-step `[16, 384] × [384, 128]` product this beat `gemm` on
+/// register blocks of 8 × 32 (16 AVX-512 accumulators; on AVX2 `small_gemm` runs the 6 × 16
+/// blocks of [`super::avx2_gemm`] instead, which give the same bits) with fused multiply-adds,
+/// reading `b` in place. For the GRU backward's per-step `[16, 384] × [384, 128]` product this beat `gemm` on
 /// the transposed `W_h` view (which packs it on every step); for the forward's
 /// `[16, 128] × [128, 384]` it did not, so the forward keeps `gemm`.
 #[inline(always)]
@@ -141,12 +142,6 @@ fn small_gemm_avx512(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut
     small_gemm_body(m, n, k, a, b, c)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn small_gemm_avx2(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    small_gemm_body(m, n, k, a, b, c)
-}
-
 /// [`small_gemm_body`] for CPUs with FMA (AVX-512 or AVX2); `false` (nothing written) when the
 /// shape or the CPU does not fit, so that the caller uses `gemm`.
 pub(crate) fn small_gemm(
@@ -158,17 +153,20 @@ pub(crate) fn small_gemm(
     b: &[f32],
     c: &mut [f32],
 ) -> bool {
-    if !n.is_multiple_of(NR) || a.len() < m * k || b.len() < k * n || c.len() < m * n {
+    if a.len() < m * k || b.len() < k * n || c.len() < m * n {
         return false;
     }
     match isa {
         // SAFETY: the CPU has the features (checked by `isa()`; AVX-512F and AVX2 CPUs have FMA,
         // which `isa()` also checks).
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { small_gemm_avx512(m, n, k, a, b, c) },
+        Isa::Avx512 if n.is_multiple_of(NR) => unsafe { small_gemm_avx512(m, n, k, a, b, c) },
+        // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { small_gemm_avx2(m, n, k, a, b, c) },
-        Isa::Base => return false,
+        Isa::Avx2 if n.is_multiple_of(super::avx2_gemm::NR) => unsafe {
+            super::avx2_gemm::matmul(m, n, k, a, b, c)
+        },
+        _ => return false,
     }
     true
 }
@@ -202,7 +200,7 @@ mod tests {
         }
         assert!(
             !small_gemm(isa(), m, 63, k, &a, &b, &mut c),
-            "width not a multiple of 32"
+            "width not a multiple of 16"
         );
     }
 }

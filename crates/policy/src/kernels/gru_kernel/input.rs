@@ -43,10 +43,27 @@ pub struct InputParams<'a> {
     pub b_i: &'a [f32],
 }
 
-/// The GRU inputs `x = m ⊙ u` of the forward pass, `[rows, h]` (what the backward pass needs).
+/// What the backward pass needs: the GRU inputs `x = m ⊙ u` of the forward pass, `[rows, h]`
+/// (dense path), or the factored path's tape ([`super::input_factored`]).
 #[derive(Clone, Debug, Default)]
 pub struct InputTape {
     x: Vec<f32>,
+    pub(super) factored: Option<super::input_factored::Factored>,
+}
+
+static DENSE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Makes [`backward`] take the dense path for every mask in this process (`false`, the default:
+/// the factored path of [`super::input_factored`] for masks of the values `{0, σ}` and for no
+/// mask; the switch is read by [`forward`], which records the tape). The A/B switch of the
+/// benchmarks (`bench_policy`'s `<adapter>:dense_router_input`).
+pub fn set_dense_only(on: bool) {
+    DENSE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+fn dense_only() -> bool {
+    DENSE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        || std::env::var_os("PHASELORA_ROUTER_DENSE_INPUT").is_some_and(|v| v == "1")
 }
 
 /// Input-side gradients.
@@ -95,6 +112,33 @@ pub fn forward(
     assert_eq!(prm.c.len(), d.batch * h, "router input: c shape");
     assert_eq!(prm.w_i.len(), h * g, "router input: W_i shape");
     assert_eq!(prm.b_i.len(), g, "router input: b_i shape");
+    if let Some(m) = mask {
+        assert_eq!(m.len(), n * h, "router input: mask shape");
+    }
+    forward_impl(d, f, prm, mask, !dense_only())
+}
+
+/// The forward product (any mask): `x = m ⊙ u` and one `[rows, h] × [h, 3h]` product (factoring
+/// it like the backward pass was measured no faster: this dense product runs at ~38 GMAC/s).
+#[cfg(test)]
+pub(crate) fn forward_dense(
+    d: InputDims,
+    f: &[f32],
+    prm: &InputParams,
+    mask: Option<&[f32]>,
+) -> (Vec<f32>, InputTape) {
+    forward_impl(d, f, prm, mask, false)
+}
+
+/// The forward product; with `factored`, the factored backward's tape where the mask allows.
+fn forward_impl(
+    d: InputDims,
+    f: &[f32],
+    prm: &InputParams,
+    mask: Option<&[f32]>,
+    factored: bool,
+) -> (Vec<f32>, InputTape) {
+    let (n, fd, h, g) = (d.rows(), d.features, d.hidden, d.gates());
     let mut x = Vec::with_capacity(n * h);
     for row in 0..n {
         let s = row / d.steps;
@@ -106,8 +150,13 @@ pub fn forward(
         );
     }
     matmul(n, h, fd, &mut x, true, rm(f, fd), rm(prm.p, h));
+    // x = u here: the factored tape keeps u at the dropped entries.
+    let tape = if factored {
+        super::input_factored::capture(mask, &x, prm, n, h)
+    } else {
+        None
+    };
     if let Some(m) = mask {
-        assert_eq!(m.len(), n * h, "router input: mask shape");
         x.iter_mut().zip(m).for_each(|(v, m)| *v *= m);
     }
     let mut gx = Vec::with_capacity(n * g);
@@ -115,7 +164,16 @@ pub fn forward(
         gx.extend_from_slice(prm.b_i);
     }
     matmul(n, g, h, &mut gx, true, rm(&x, h), rm(prm.w_i, g));
-    (gx, InputTape { x })
+    match tape {
+        Some(t) => (
+            gx,
+            InputTape {
+                x: Vec::new(),
+                factored: Some(t),
+            },
+        ),
+        None => (gx, InputTape { x, factored: None }),
+    }
 }
 
 /// Gradients of the input side from `dgx: [rows, 3h]` (the features get none).
@@ -129,6 +187,9 @@ pub fn backward(
 ) -> InputGrads {
     let (n, fd, h, g, b) = (d.rows(), d.features, d.hidden, d.gates(), d.batch);
     assert_eq!(dgx.len(), n * g, "router input: dgx shape");
+    if let Some(t) = &tape.factored {
+        return super::input_factored::backward(d, f, prm, t, dgx);
+    }
     assert_eq!(tape.x.len(), n * h, "router input: tape shape");
     // ∂W_i = xᵀ dgx, ∂b_i = Σ_rows dgx
     let mut dw = vec![0.0f32; h * g];
