@@ -125,9 +125,14 @@ enum Cmd {
         moe_balance_weight: f32,
         /// Normalisation statistics: `base` keeps the pretrained checkpoint's (the frozen base
         /// sees the scales it was trained on), `data` recomputes them on the fine-tuning set
-        /// (openpi's compute_norm_stats per config).
-        #[arg(long, default_value = "base", value_parser = ["base", "data"])]
+        /// (openpi's), `merge` the base's except where the base is constant and the data move:
+        /// a range centred on the base's constant covering the data's (`base` pins them).
+        #[arg(long, default_value = "base", value_parser = ["base", "data", "merge"])]
         norm_stats: String,
+        /// Base parameters trained beside the adapters, by path prefix, comma-separated (e.g.
+        /// `patch_embed`; `""` = all: full fine-tuning; paper: none, the backbone is frozen).
+        #[arg(long, value_delimiter = ',')]
+        also_train: Vec<String>,
     },
     /// Print trainable parameter counts for every method, as % of the backbone (the paper's
     /// Table 1) and of the whole fine-tuned model (JSON on the last line).
@@ -265,7 +270,7 @@ fn resume_if_asked(args: &RunArgs, device: &burn::tensor::Device) -> Result<bool
     // Only the stopping point may change on resume; everything else is restored.
     trainer.train.steps = args.steps;
     let (_, norm, tok) = checkpoint::load_meta(&ckpt)?;
-    let set = open_set(&args.data, Some(norm), tok)?;
+    let set = open_set(&args.data, Some(norm), |n| n, tok)?;
     run_loop(trainer, &set, args)?;
     Ok(true)
 }
@@ -315,11 +320,17 @@ fn run_loop(mut trainer: Trainer, set: &TrainingSet, args: &RunArgs) -> Result<(
     Ok(())
 }
 
-fn open_set(data: &Path, norm: Option<dataset::NormStats>, tok: Tokenizer) -> Result<TrainingSet> {
+/// Opens `data` normalised with `norm`, else with its own statistics passed through `adjust`.
+fn open_set(
+    data: &Path,
+    norm: Option<dataset::NormStats>,
+    adjust: impl FnOnce(dataset::NormStats) -> dataset::NormStats,
+    tok: Tokenizer,
+) -> Result<TrainingSet> {
     let ds = EpisodeDataset::open(data)?;
     let norm = match norm {
         Some(n) => n,
-        None => TrainingSet::compute_stats(&ds)?,
+        None => adjust(TrainingSet::compute_stats(&ds)?),
     };
     Ok(TrainingSet::new(
         ds,
@@ -391,9 +402,8 @@ fn main() -> Result<()> {
             if let Some(v) = patch_size {
                 cfg.patch_size = v;
             }
-            let mut set = open_set(&args.data, None, tok)?;
-            set.norm.action.exact_constant = !openpi_constant_dims;
-            set.norm.state.exact_constant = !openpi_constant_dims;
+            let exact = |n: dataset::NormStats| n.with_exact_constant(!openpi_constant_dims);
+            let set = open_set(&args.data, None, exact, tok)?;
             run_loop(
                 Trainer::pretrain(cfg, args.train_config(), &device)?,
                 &set,
@@ -412,6 +422,7 @@ fn main() -> Result<()> {
             lora_sp_hidden,
             moe_balance_weight,
             norm_stats,
+            also_train,
         } => {
             let device = parse_device(&args.device)?.autodiff();
             if resume_if_asked(&args, &device)? {
@@ -435,7 +446,11 @@ fn main() -> Result<()> {
             cfg.adapter = Some(s);
             cfg.router_state_input = router_state_input;
             let keep = norm_stats == "base";
-            let set = open_set(&args.data, keep.then_some(base_norm), tok)?;
+            let merge = |data: dataset::NormStats| match norm_stats.as_str() {
+                "merge" => base_norm.with_moving_dims_of(&data).0,
+                _ => data,
+            };
+            let set = open_set(&args.data, keep.then(|| base_norm.clone()), merge, tok)?;
             let h = &set.dataset.episodes[0].header;
             if h.state_dim != cfg.state_dim {
                 bail!(
@@ -446,6 +461,7 @@ fn main() -> Result<()> {
             }
             let mut tc = args.train_config();
             tc.seed = args.seed;
+            tc.also_train = also_train;
             let mut trainer = Trainer::finetune(base_model, cfg, tc, &device)?;
             trainer.init_seed = meta.init_seed;
             run_loop(trainer, &set, &args)?;

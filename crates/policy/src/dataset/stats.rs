@@ -37,6 +37,23 @@ pub struct NormStats {
     pub state: QuantileStats,
 }
 
+impl NormStats {
+    /// These statistics with [`QuantileStats::exact_constant`] set to `on` for both signals.
+    pub fn with_exact_constant(mut self, on: bool) -> Self {
+        self.action.exact_constant = on;
+        self.state.exact_constant = on;
+        self
+    }
+
+    /// [`QuantileStats::with_moving_dims_of`] on the action and the state; returns the merged
+    /// statistics and the changed (action, state) dimensions.
+    pub fn with_moving_dims_of(&self, data: &NormStats) -> (Self, Vec<usize>, Vec<usize>) {
+        let (action, a) = self.action.with_moving_dims_of(&data.action);
+        let (state, s) = self.state.with_moving_dims_of(&data.state);
+        (Self { action, state }, a, s)
+    }
+}
+
 /// Linear-interpolated quantile of sorted values.
 fn quantile_sorted(v: &[f32], q: f32) -> f32 {
     if v.is_empty() {
@@ -97,6 +114,31 @@ impl QuantileStats {
         }
     }
 
+    /// These statistics, except that a dimension constant here (value `c`) but moving in `data`
+    /// gets the range `c ± m`, `m` the larger distance of `data`'s q01 / q99 from `c`; returns
+    /// the dimensions that changed. For a fine-tune that keeps a frozen base's scales: a
+    /// dimension the pretraining set never moved (e.g. the yaw of a base pretrained without
+    /// yawing demonstrations) is otherwise pinned to its constant for ever, whatever the
+    /// fine-tuning data do. Centring the range on `c` keeps what the base predicts there (0,
+    /// normalised: it was trained on constant targets) un-normalising to `c`, not to the middle
+    /// of the data's range (with `data`'s own q01 / q99 a zero-mean yaw would start as a constant
+    /// turn).
+    pub fn with_moving_dims_of(&self, data: &QuantileStats) -> (Self, Vec<usize>) {
+        let mut out = self.clone();
+        let mut changed = Vec::new();
+        for i in 0..self.q01.len().min(data.q01.len()) {
+            let moving = (data.q99[i] - data.q01[i]).abs() >= CONSTANT_SPAN;
+            if self.is_constant(i) && moving {
+                let c = self.q01[i];
+                let m = (data.q99[i] - c).abs().max((data.q01[i] - c).abs());
+                out.q01[i] = c - m;
+                out.q99[i] = c + m;
+                changed.push(i);
+            }
+        }
+        (out, changed)
+    }
+
     /// Inverse of [`normalise`](Self::normalise).
     pub fn unnormalise(&self, x: &mut [f32]) {
         for (i, v) in x.iter_mut().enumerate().take(self.q01.len()) {
@@ -112,6 +154,38 @@ impl QuantileStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn merged_stats_keep_the_base_but_free_its_constant_dims() {
+        let base = QuantileStats {
+            q01: vec![-1.0, 0.0, 0.5],
+            q99: vec![1.0, 0.0, 0.5],
+            exact_constant: true,
+        };
+        let data = QuantileStats {
+            q01: vec![-0.2, -0.3, 0.5],
+            q99: vec![0.4, 0.5, 0.5],
+            exact_constant: true,
+        };
+        let (m, changed) = base.with_moving_dims_of(&data);
+        assert_eq!(changed, vec![1]);
+        // Moving in the base: its scale stays; constant in both: stays constant.
+        assert_eq!((m.q01[0], m.q99[0]), (-1.0, 1.0));
+        assert!(m.is_constant(2) && !m.is_constant(1));
+        // Centred on the base's constant 0, wide enough for the data's -0.3 .. 0.5.
+        assert_eq!((m.q01[1], m.q99[1]), (-0.5, 0.5));
+        // The freed dimension now passes a model output through instead of pinning it, and the
+        // base's prediction for it (0, normalised) still means the constant.
+        let mut y = vec![0.0, 1.0, 0.0];
+        m.unnormalise(&mut y);
+        assert!((y[1] - 0.5).abs() < 1e-5, "{y:?}");
+        let mut y = vec![0.0, 0.0, 0.0];
+        m.unnormalise(&mut y);
+        assert!(y[1].abs() < 1e-6, "{y:?}");
+        let mut y = vec![0.0, 1.0, 0.0];
+        base.unnormalise(&mut y);
+        assert_eq!(y[1], 0.0);
+    }
 
     #[test]
     fn normalise_roundtrip_and_range() {

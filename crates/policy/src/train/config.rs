@@ -110,6 +110,19 @@ pub struct TrainConfig {
     /// Side of the random crop of non-wrist views, as a fraction (openpi 0.95; 1.0 = no crop).
     #[serde(default = "default_crop_scale")]
     pub crop_scale: f32,
+    /// Fine-tuning: path prefixes of base parameters trained beside the adapters (e.g.
+    /// `patch_embed`; empty = the paper's frozen backbone, the default).
+    #[serde(default)]
+    pub also_train: Vec<String>,
+}
+
+impl TrainConfig {
+    /// Whether fine-tuning trains the parameter at `path`: adapters and router, and the base
+    /// parameters named by [`also_train`](Self::also_train).
+    pub fn finetunes(&self, path: &str) -> bool {
+        crate::util::model_io::is_adapter_path(path)
+            || self.also_train.iter().any(|p| path.starts_with(p.as_str()))
+    }
 }
 
 fn default_final_lr_ratio() -> f64 {
@@ -142,6 +155,7 @@ impl Default for TrainConfig {
             ema_decay: None,
             epoch_shuffle: false,
             crop_scale: default_crop_scale(),
+            also_train: Vec::new(),
         }
     }
 }

@@ -7,8 +7,8 @@ use crate::dataset::{TrainBatch, TrainingSet};
 use crate::error::{PolicyError, Result};
 use crate::model::{PolicyConfig, VlaModel};
 use crate::train::optim::{AdamW, scheduled_lr};
+use crate::util::model_io::set_trainable;
 use crate::util::model_io::{MapAction, ParamFn, PathMapper};
-use crate::util::model_io::{is_adapter_path, set_trainable};
 use crate::util::rng::{RngState, SeededRng};
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -152,10 +152,9 @@ impl Trainer {
                 "fine-tuning needs an adapter",
             ));
         }
-        let model = set_trainable(
-            base.attach_adapters(&cfg, train.seed, device),
-            is_adapter_path,
-        );
+        let model = set_trainable(base.attach_adapters(&cfg, train.seed, device), |p| {
+            train.finetunes(p)
+        });
         Ok(Self {
             opt: AdamW::new(train.adamw.clone()),
             rng: SeededRng::derived(train.seed, "train"),
@@ -334,7 +333,7 @@ impl Trainer {
         );
         let model = checkpoint::load_params(model, dir)?;
         let model = if meta.stage == "finetune" {
-            set_trainable(model, is_adapter_path)
+            set_trainable(model, |p| state.train.finetunes(p))
         } else {
             model
         };
