@@ -147,3 +147,57 @@ fn checkpoints_written_before_execute_steps_load_with_five() {
     let (meta, _, _) = phaselora_policy::checkpoint::load_meta(&dir).unwrap();
     assert_eq!(meta.policy.execute_steps, 5);
 }
+
+#[test]
+fn also_train_fine_tunes_the_named_base_parameters_and_resume_keeps_them() {
+    let (_d, set) = synth("also", 2, 10);
+    let dev = Device::flex().autodiff();
+    let base_cfg = tiny(&set);
+    let cfg = with_adapter(&base_cfg, AdapterKind::Lora);
+    let mut t = tc(4, 1e-2);
+    t.also_train = vec!["patch_embed".into()];
+    let base =
+        VlaModel::new(&base_cfg, 3, &dev).map(&mut PathMapper::new(Randomise(SeededRng::new(4))));
+    let trainable = |m: &VlaModel| {
+        phaselora_policy::util::model_io::list_params(m)
+            .into_iter()
+            .filter(|p| p.trainable && !p.path.contains(".adapter."))
+            .map(|p| p.path)
+            .collect::<Vec<_>>()
+    };
+    let mut tr = Trainer::finetune(base.clone(), cfg.clone(), t.clone(), &dev).unwrap();
+    let names = trainable(&tr.model);
+    assert!(
+        !names.is_empty() && names.iter().all(|p| p.starts_with("patch_embed")),
+        "{names:?}"
+    );
+    let before = param_data(&tr.model);
+    for _ in 0..2 {
+        tr.train_step(&set).unwrap();
+    }
+    let after = param_data(&tr.model);
+    let vals = |d: &burn::tensor::TensorData| d.clone().try_to_vec::<f32>().unwrap();
+    assert_ne!(
+        vals(&before["patch_embed.weight"]),
+        vals(&after["patch_embed.weight"])
+    );
+    // Everything else of the base stays frozen.
+    assert_eq!(
+        vals(&before["action_out.weight"]),
+        vals(&after["action_out.weight"])
+    );
+    let dir = tmpdir("also_ckpt");
+    tr.save(&dir.join("ck"), &set.norm, &set.tokenizer).unwrap();
+    // The trained patch embedding goes with the checkpoint's base weights.
+    let saved =
+        phaselora_policy::checkpoint::load_tensors(&dir.join("ck/base.safetensors")).unwrap();
+    assert_eq!(
+        vals(&saved["patch_embed.weight"]),
+        vals(&after["patch_embed.weight"])
+    );
+    let resumed = Trainer::resume(&dir.join("ck"), &dev).unwrap();
+    assert_eq!(trainable(&resumed.model), names);
+    // Without the switch: the paper's frozen backbone.
+    let plain = Trainer::finetune(base, cfg, tc(4, 1e-2), &dev).unwrap();
+    assert!(trainable(&plain.model).is_empty());
+}
