@@ -28,8 +28,10 @@ fn culling_changes_no_pixel() {
         env("piper_red_cube.toml", 1),
         env("piper_real/02_cuboid.toml", 0),
         imported("libero_spatial"),
+        imported("libero_object"),
         imported("libero_goal"),
         imported("libero_10"),
+        imported("libero_90"),
     ];
     // A fixed pseudo-random action sequence (64-bit LCG), uniform in [-1, 1).
     let mut state: u64 = 7;
@@ -69,5 +71,5 @@ fn culling_changes_no_pixel() {
             compared += full[i].len();
         }
     }
-    assert!(compared >= 4 * 6 * 2, "{compared} images compared");
+    assert!(compared >= 4 * 8 * 2, "{compared} images compared");
 }

@@ -1,0 +1,79 @@
+//! Dropping the faces that lie inside another box of the same compound (`compound.rs`) changes
+//! no pixel: hand-written and imported scenes (task 0 of every LIBERO suite), at reset and after
+//! seeded random actions (the arm and the wrist camera moved), rendered with and without it,
+//! give byte-identical images, alone and in a batch of several worlds. It also checks that the
+//! imported scenes do have such faces, so that the comparison is not vacuous.
+
+mod common;
+
+use common::{env, renderer, scene_path};
+use phaselora_gym::{Env, Info, InfoValue};
+use phaselora_sim::TabletopEnv;
+
+fn imported(suite: &str) -> TabletopEnv {
+    let dir = scene_path("libero").join(suite);
+    let path = phaselora_sim::scene::numbered_scene_file(&dir, 0)
+        .unwrap()
+        .unwrap();
+    let mut env = TabletopEnv::from_file(path).unwrap();
+    let mut o = Info::new();
+    o.insert("init_state".into(), InfoValue::Int(0));
+    env.reset(Some(0), Some(&o)).unwrap();
+    env
+}
+
+#[test]
+fn hidden_face_pruning_changes_no_pixel() {
+    let Some(r) = renderer() else { return };
+    let mut envs = [
+        env("libero_spatial_0.toml", 3),
+        env("piper_red_cube.toml", 1),
+        imported("libero_spatial"),
+        imported("libero_object"),
+        imported("libero_goal"),
+        imported("libero_10"),
+        imported("libero_90"),
+    ];
+    // A fixed pseudo-random action sequence (64-bit LCG), uniform in [-1, 1).
+    let mut state: u64 = 11;
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+    };
+    let mut compared = 0;
+    for round in 0..4 {
+        if round > 0 {
+            for e in envs.iter_mut() {
+                for _ in 0..5 {
+                    let a: Vec<f32> = (0..7).map(|_| uniform()).collect();
+                    e.step(&a).unwrap();
+                }
+            }
+        }
+        let worlds: Vec<_> = envs.iter().map(|e| e.world().unwrap()).collect();
+        r.set_hidden_face_pruning(false);
+        let whole = r.render_batch(&worlds).unwrap();
+        let whole_single: Vec<_> = worlds
+            .iter()
+            .map(|w| r.render_batch(&[*w]).unwrap().remove(0))
+            .collect();
+        r.set_hidden_face_pruning(true);
+        let pruned = r.render_batch(&worlds).unwrap();
+        let pruned_single: Vec<_> = worlds
+            .iter()
+            .map(|w| r.render_batch(&[*w]).unwrap().remove(0))
+            .collect();
+        for (i, e) in envs.iter().enumerate() {
+            let name = &e.scene().spec.name;
+            assert_eq!(whole[i], pruned[i], "{name}, round {round}: batch");
+            assert_eq!(whole_single[i], pruned_single[i], "{name}, round {round}");
+            compared += whole[i].len();
+        }
+    }
+    assert!(compared >= 4 * 7 * 2, "{compared} images compared");
+    let dropped = r.hidden_triangles_dropped();
+    eprintln!("hidden triangles dropped over all frames: {dropped}");
+    assert!(dropped > 0, "no face of any compound was found hidden");
+}
