@@ -4,7 +4,6 @@
 use crate::camera::CameraView;
 use crate::error::RenderError;
 use crate::gpu::{CAMERA_UNIFORM_SIZE, Gpu, WORLD_VERTEX_SIZE, block_on};
-use crate::hidden::{HiddenFaces, WorldBox};
 use crate::mesh::{Mesh, fingerprint, tessellate};
 use crate::target::Target;
 use bytemuck::{Pod, Zeroable};
@@ -92,15 +91,6 @@ pub(crate) struct RenderState {
     floor: Arc<Mesh>,
     /// Per-camera culling on the CPU (`cull.rs`); off only to check that it changes no pixel.
     pub(crate) cull: bool,
-    /// Box faces inside other boxes (`hidden.rs`).
-    hidden: HiddenFaces,
-    /// Leave out box faces inside other boxes (`hidden.rs`); off only to check that it changes
-    /// no pixel.
-    pub(crate) prune: bool,
-    /// This world's cameras: eye (world) and near-plane reach, for `hidden.rs`.
-    eyes: Vec<(Vec3, f32)>,
-    /// Scratch: a mesh's positions.
-    positions: Vec<[f32; 3]>,
     /// The triangles each camera draws, camera after camera (the index buffer).
     camera_indices: Vec<u32>,
     clip: Vec<phaselora_sim::rapier3d::glamx::Vec4>,
@@ -128,20 +118,12 @@ impl RenderState {
             targets: HashMap::new(),
             floor: Arc::new(Mesh::default()),
             cull: true,
-            hidden: HiddenFaces::default(),
-            prune: true,
-            eyes: Vec::new(),
-            positions: Vec::new(),
             camera_indices: Vec::new(),
             clip: Vec::new(),
         };
         let floor = Cuboid::new(Vec3::new(FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, 0.005));
         state.floor = state.mesh(&floor);
         state
-    }
-
-    pub fn hidden_triangles_dropped(&self) -> u64 {
-        self.hidden.dropped
     }
 
     fn mesh(&mut self, shape: &dyn Shape) -> Arc<Mesh> {
@@ -183,61 +165,9 @@ impl RenderState {
             // Nearest things first (the robot and objects come last in the world's list, the
             // table first, the floor is last of all) so that the depth test rejects hidden
             // fragments before they are shaded.
-            let views = specs
-                .iter()
-                .map(|spec| CameraView::from_spec(spec, world))
-                .collect::<Result<Vec<_>, _>>()?;
-            self.eyes.clear();
-            self.eyes.extend(views.iter().map(|v| {
-                let t = (v.fovy_deg.to_radians() * 0.5).tan();
-                let aspect = v.width as f32 / v.height as f32;
-                let reach = crate::camera::NEAR * (1.0 + t * t * (1.0 + aspect * aspect)).sqrt();
-                (v.pose.translation, reach)
-            }));
             let shapes = world.visual_shapes();
-            if self.prune {
-                self.hidden.begin_world(shapes.iter().filter_map(|s| {
-                    s.shape.as_cuboid().map(|c| WorldBox {
-                        id: s.id,
-                        model: s.pose.to_mat4(),
-                        half: c.half_extents,
-                    })
-                }));
-            }
             for s in shapes.iter().rev() {
-                let model = s.pose.to_mat4();
-                match s.shape.as_cuboid() {
-                    Some(c) if self.prune => {
-                        let mesh = self.mesh(s.shape);
-                        let a = WorldBox {
-                            id: s.id,
-                            model,
-                            half: c.half_extents,
-                        };
-                        self.positions.clear();
-                        self.positions
-                            .extend(mesh.vertices.iter().map(|v| v.position));
-                        let mask =
-                            self.hidden
-                                .hidden_mask(&a, &self.positions, &mesh.indices, &self.eyes);
-                        let start = self.indices.len();
-                        push_mesh(&mut self.vertices, &mut self.indices, &mesh, model, s.color);
-                        if mask != 0 {
-                            // Compact the box's triangles in place, keeping their order.
-                            let tris = (self.indices.len() - start) / 3;
-                            let mut w = start;
-                            for k in 0..tris {
-                                if mask & (1 << k) == 0 {
-                                    self.indices
-                                        .copy_within(start + 3 * k..start + 3 * k + 3, w);
-                                    w += 3;
-                                }
-                            }
-                            self.indices.truncate(w);
-                        }
-                    }
-                    _ => self.push_shape(s.shape, model, s.color),
-                }
+                self.push_shape(s.shape, s.pose.to_mat4(), s.color);
             }
             let floor = Mat4::from_translation(Vec3::new(0.0, 0.0, -0.005));
             let floor_mesh = self.floor.clone();
@@ -248,13 +178,13 @@ impl RenderState {
                 floor,
                 FLOOR_COLOR,
             );
-            for view in views {
+            for spec in specs.iter() {
+                let view = CameraView::from_spec(spec, world)?;
                 let start = self.camera_indices.len() as u32;
                 let world_indices = &self.indices[first..];
                 if self.cull {
                     crate::cull::visible_triangles(
                         view.view_projection(),
-                        (view.width, view.height),
                         self.vertices[first_vertex..].iter().map(|v| v.position),
                         first_vertex as u32,
                         world_indices,

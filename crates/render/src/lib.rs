@@ -23,7 +23,6 @@ pub mod camera;
 mod cull;
 pub mod error;
 mod gpu;
-mod hidden;
 mod mesh;
 mod png_file;
 mod renderer;

@@ -62,24 +62,6 @@ impl Renderer {
         }
     }
 
-    /// Switches the leaving out of box faces that lie inside another box (`hidden.rs`, on by
-    /// default) for every clone of this handle; off only to check that it changes no pixel.
-    pub fn set_hidden_face_pruning(&self, on: bool) {
-        if let Ok(mut state) = self.shared.state.lock() {
-            state.prune = on;
-        }
-    }
-
-    /// Box triangles left out as hidden inside another box, summed over every frame drawn so
-    /// far.
-    pub fn hidden_triangles_dropped(&self) -> u64 {
-        self.shared
-            .state
-            .lock()
-            .map(|s| s.hidden_triangles_dropped())
-            .unwrap_or(0)
-    }
-
     /// Renders `cameras` of one world (one queue submission).
     pub fn render_cameras(
         &self,
