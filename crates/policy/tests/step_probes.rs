@@ -8,23 +8,18 @@ mod common;
 use burn::tensor::{Device, Tensor};
 use common::*;
 use phaselora_policy::adapters::{AdapterKind, AdapterSettings};
+use phaselora_policy::dataset::TrainBatch;
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::train::optim::collect_grads;
 use phaselora_policy::util::model_io::host_vec;
 use phaselora_policy::util::rng::SeededRng;
 
-/// Timing probe: forward (loss), backward and optimizer of one training step at batch 32,
-/// `small` preset, for LoRA, `random_descriptors` and PhaseLoRA (and PhaseLoRA without the
-/// router's supervision or dropout), interleaved; medians over 21 rounds and their paired
-/// differences to LoRA, in ms.
-#[test]
-#[ignore]
-fn probe_step_phases() {
-    use phaselora_policy::train::loss::{compute_loss, descriptor_penalty};
-    use phaselora_policy::train::{TrainConfig, Trainer};
+/// The probes' shared setup: the pinned thread pool, the autodiff CPU device, a synthetic
+/// training set (4 episodes x 40 steps): the `small` preset for it and one batch of 32.
+fn small_batch(name: &str) -> (Device, PolicyConfig, TrainBatch) {
     let _ = phaselora_policy::util::threads::pin_global_pool();
     let ad = Device::flex().autodiff();
-    let (_d, set) = synth("probe_phases", 4, 40);
+    let (_d, set) = synth(name, 4, 40);
     let mut base = PolicyConfig::preset(
         "small",
         vec!["base".into(), "wrist".into()],
@@ -37,6 +32,19 @@ fn probe_step_phases() {
         .map(|i| set.index[(i * 7) % set.index.len()])
         .collect();
     let batch = set.batch(&base, &idx, None, &ad).unwrap();
+    (ad, base, batch)
+}
+
+/// Timing probe: forward (loss), backward and optimizer of one training step at batch 32,
+/// `small` preset, for LoRA, `random_descriptors` and PhaseLoRA (and PhaseLoRA without the
+/// router's supervision or dropout), interleaved; medians over 21 rounds and their paired
+/// differences to LoRA, in ms.
+#[test]
+#[ignore]
+fn probe_step_phases() {
+    use phaselora_policy::train::loss::{compute_loss, descriptor_penalty};
+    use phaselora_policy::train::{TrainConfig, Trainer};
+    let (ad, base, batch) = small_batch("probe_phases");
     let variants: Vec<(&str, AdapterKind, f32)> = vec![
         ("lora", AdapterKind::Lora, 0.1),
         ("random_descriptors", AdapterKind::RandomDescriptors, 0.1),
@@ -135,21 +143,7 @@ fn probe_step_phases() {
 fn probe_optimizer_loop() {
     use phaselora_policy::train::loss::{compute_loss, descriptor_penalty};
     use phaselora_policy::train::{TrainConfig, Trainer};
-    let _ = phaselora_policy::util::threads::pin_global_pool();
-    let ad = Device::flex().autodiff();
-    let (_d, set) = synth("probe_opt", 4, 40);
-    let mut base = PolicyConfig::preset(
-        "small",
-        vec!["base".into(), "wrist".into()],
-        3,
-        set.tokenizer.vocab_size(),
-    )
-    .unwrap();
-    base.max_text_len = set.tokenizer.max_len;
-    let idx: Vec<(usize, usize)> = (0..32)
-        .map(|i| set.index[(i * 7) % set.index.len()])
-        .collect();
-    let batch = set.batch(&base, &idx, None, &ad).unwrap();
+    let (ad, base, batch) = small_batch("probe_opt");
     let mut cfg = base.clone();
     cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
     let tc = TrainConfig {
@@ -179,21 +173,7 @@ fn probe_optimizer_loop() {
 #[ignore]
 fn probe_train_loop() {
     use phaselora_policy::train::{TrainConfig, Trainer};
-    let _ = phaselora_policy::util::threads::pin_global_pool();
-    let ad = Device::flex().autodiff();
-    let (_d, set) = synth("probe_loop", 4, 40);
-    let mut base = PolicyConfig::preset(
-        "small",
-        vec!["base".into(), "wrist".into()],
-        3,
-        set.tokenizer.vocab_size(),
-    )
-    .unwrap();
-    base.max_text_len = set.tokenizer.max_len;
-    let idx: Vec<(usize, usize)> = (0..32)
-        .map(|i| set.index[(i * 7) % set.index.len()])
-        .collect();
-    let batch = set.batch(&base, &idx, None, &ad).unwrap();
+    let (ad, base, batch) = small_batch("probe_loop");
     let name = std::env::var("PROBE_ADAPTER").unwrap_or_else(|_| "phaselora".into());
     let mut cfg = base.clone();
     cfg.adapter = Some(AdapterSettings::new(

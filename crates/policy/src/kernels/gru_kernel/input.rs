@@ -81,7 +81,8 @@ pub struct InputGrads {
     pub b_i: Vec<f32>,
 }
 
-fn rm(data: &[f32], cols: usize) -> View<'_> {
+/// Row-major view of `data` with `cols` columns.
+pub(super) fn rm(data: &[f32], cols: usize) -> View<'_> {
     View {
         data,
         rs: cols,
@@ -89,7 +90,8 @@ fn rm(data: &[f32], cols: usize) -> View<'_> {
     }
 }
 
-fn tr(data: &[f32], cols: usize) -> View<'_> {
+/// Transposed view of the row-major `data` with `cols` columns.
+pub(super) fn tr(data: &[f32], cols: usize) -> View<'_> {
     View {
         data,
         rs: 1,

@@ -11,8 +11,8 @@
 //! About a fifth of the dense backward's multiply-adds. Same maths as the dense backward, not
 //! the same rounding (differences ~1e-6 relative, tested against it).
 
-use super::input::{InputDims, InputGrads, InputParams};
-use crate::kernels::host_gemm::{View, matmul};
+use super::input::{InputDims, InputGrads, InputParams, rm, tr};
+use crate::kernels::host_gemm::matmul;
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
 
 /// What the factored backward pass needs: the mask's structure and the pre-mask inputs `u` at the
@@ -94,22 +94,6 @@ impl Factored {
     #[cfg(test)]
     pub(crate) fn summary(&self) -> (f32, usize) {
         (self.scale, self.cols.len())
-    }
-}
-
-fn rm(data: &[f32], cols: usize) -> View<'_> {
-    View {
-        data,
-        rs: cols,
-        cs: 1,
-    }
-}
-
-fn tr(data: &[f32], cols: usize) -> View<'_> {
-    View {
-        data,
-        rs: 1,
-        cs: cols,
     }
 }
 
