@@ -211,14 +211,23 @@ impl ParamFn for WriteBack {
     }
 }
 
-/// Host copy of a flattened tensor (one copy out of the backend).
-fn host(t: &Tensor<1>) -> Vec<f32> {
-    // Converted to f32 first, so only a failed storage read can fail, as in `host_vec`.
-    t.clone()
-        .into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .unwrap_or_default()
+/// Host copy of a flattened tensor as `f32` data that [`f32s`] can borrow mutably: one copy
+/// out of the backend (a tensor still shared with the module or the gradients) and none more,
+/// unless its bytes cannot be viewed as `f32` (then one copy into a fresh `Vec<f32>`).
+fn host(t: &Tensor<1>) -> TensorData {
+    let mut data = t.clone().into_data().convert::<f32>();
+    if data.as_mut_slice::<f32>().is_err() {
+        // Converted to f32 first, so only a failed storage read can fail, as in `host_vec`.
+        let n = data.num_elements();
+        let v = data.try_to_vec::<f32>().unwrap_or_else(|_| vec![0.0; n]);
+        data = TensorData::new(v, [n]);
+    }
+    data
+}
+
+/// The elements of data made by [`host`].
+fn f32s(d: &mut TensorData) -> &mut [f32] {
+    d.as_mut_slice::<f32>().unwrap_or_default()
 }
 
 /// Splits `v` into consecutive mutable pieces of the given lengths.
@@ -302,7 +311,7 @@ impl AdamW {
         let lens: Vec<usize> = layout.iter().map(|(_, n)| *n).collect();
         // Per parameter: gradient, value and L2 coefficient 2λ (0 when not penalised).
         let penalty = l2.filter(|p| p.weight != 0.0);
-        let mut params: Vec<(Vec<f32>, Vec<f32>, f32)> = layout
+        let mut params: Vec<(TensorData, TensorData, f32)> = layout
             .par_iter()
             .map(|(p, _)| {
                 let c = match penalty {
@@ -318,7 +327,7 @@ impl AdamW {
         // per parameter in f64, summed in path order.
         let parts: Vec<(f64, f64)> = params
             .par_iter_mut()
-            .map(|(g, v, c)| l2_and_norm(isa, g, v, *c))
+            .map(|(g, v, c)| l2_and_norm(isa, f32s(g), f32s(v), *c))
             .collect();
         let l2_value = (0.5 * parts.iter().map(|p| p.0).sum::<f64>()) as f32;
         let norm = parts.iter().map(|p| p.1).sum::<f64>().sqrt() as f32;
@@ -346,16 +355,11 @@ impl AdamW {
             .par_iter_mut()
             .zip(split_mut(&mut mo, &lens))
             .zip(split_mut(&mut vo, &lens))
-            .for_each(|(((g, x, _), m), v)| adamw_update(isa, x, g, m, v, &k));
+            .for_each(|(((g, x, _), m), v)| adamw_update(isa, f32s(x), f32s(g), m, v, &k));
         let pieces: BTreeMap<String, Tensor<1>> = layout
             .iter()
             .zip(params)
-            .map(|((p, n), (_, x, _))| {
-                (
-                    p.clone(),
-                    Tensor::from_data(TensorData::new(x, [*n]), &device),
-                )
-            })
+            .map(|((p, _), (_, x, _))| (p.clone(), Tensor::from_data(x, &device)))
             .collect();
         self.flat = Some(FlatMoments {
             layout,
