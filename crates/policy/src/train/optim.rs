@@ -225,9 +225,11 @@ fn host(t: &Tensor<1>) -> TensorData {
     data
 }
 
-/// The elements of data made by [`host`].
+/// The elements of data made by [`host`] (which guarantees an `f32` view: an invariant, not
+/// user input).
 fn f32s(d: &mut TensorData) -> &mut [f32] {
-    d.as_mut_slice::<f32>().unwrap_or_default()
+    d.as_mut_slice::<f32>()
+        .expect("optim::host returns data with an f32 view")
 }
 
 /// Splits `v` into consecutive mutable pieces of the given lengths.
