@@ -314,20 +314,8 @@ fn probe_router_pieces() {
 fn probe_factored_vs_dense_router_input_training() {
     use phaselora_policy::kernels::gru_kernel::input::set_dense_only;
     use phaselora_policy::train::{TrainConfig, Trainer};
-    let ad = Device::flex().autodiff();
-    let (_d, set) = synth("probe_numerics", 4, 40);
-    let mut base = PolicyConfig::preset(
-        "small",
-        vec!["base".into(), "wrist".into()],
-        3,
-        set.tokenizer.vocab_size(),
-    )
-    .unwrap();
-    base.max_text_len = set.tokenizer.max_len;
-    let idx: Vec<(usize, usize)> = (0..32)
-        .map(|i| set.index[(i * 7) % set.index.len()])
-        .collect();
-    let batch = set.batch(&base, &idx, None, &ad).unwrap();
+    // (The pinned pool of `small_batch` changes no number: results are thread-count independent.)
+    let (ad, base, batch) = small_batch("probe_numerics");
     let mut cfg = base.clone();
     cfg.adapter = Some(AdapterSettings::new(AdapterKind::Phaselora, 8, 16));
     let tc = TrainConfig {
