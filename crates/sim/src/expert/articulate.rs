@@ -203,6 +203,8 @@ pub struct Handle {
     pub depth: f32,
     /// Top of the handle (m).
     pub top: f32,
+    /// Bottom of the handle (m).
+    pub bottom: f32,
 }
 
 /// The handle of a slide part: the boxes within 6 mm of the part's outermost point along the
@@ -231,6 +233,7 @@ pub fn handle(view: &PartView, open_sign: f32) -> Option<Handle> {
         out,
         depth,
         top: hi[2],
+        bottom: lo[2],
     })
 }
 

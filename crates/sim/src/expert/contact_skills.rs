@@ -74,7 +74,7 @@ fn approach(site: [f32; 3], low: [f32; 3], clear_z: f32, line: f32) -> [f32; 3] 
 
 /// The gripper action that brings the command to the reachable value nearest `target`
 /// (the command moves 0.25 per control step), and whether it is there.
-fn preshape(command: f32, target: f32) -> (f32, bool) {
+pub(crate) fn preshape(command: f32, target: f32) -> (f32, bool) {
     if command < target - 0.13 {
         (1.0, false)
     } else if command > target + 0.13 {

@@ -28,6 +28,7 @@
 pub mod articulate;
 pub mod clearance;
 pub mod contact_skills;
+pub mod front_grasp;
 pub mod geometry;
 pub mod pick_place;
 pub mod plan;
@@ -78,6 +79,13 @@ const FINE_BOOST: f32 = 5.0;
 /// nearly as wide as the open hand, not rims (a bowl's wall leaves about 3 cm).
 const TIGHT: f32 = 0.012;
 const ROT_UNIT: f32 = 0.5;
+/// Tilt of the approach axis from its reference (rad) above which the hand is turned away
+/// from its top-down pose (after a front grasp): near a fixture it first backs out along its
+/// approach axis, open, then turns back (the palm's far end would sweep into the fixture).
+const BACK_OFF_TILT: f32 = 0.6;
+/// Distance of the site from the nearest fixture collider within which a turned hand backs
+/// out first (m).
+const BACK_OFF_CLEAR: f32 = 0.06;
 
 /// The goal-driven expert.
 #[derive(Debug, Clone)]
@@ -149,7 +157,8 @@ impl GoalExpert {
         self.last
     }
 
-    /// The last place target: x, y, release bottom, carry bottom (debugging).
+    /// The last place target: x, y, release bottom, carry bottom; for a drawer, its handle's
+    /// centre and the joint position (debugging).
     pub fn last_target(&self) -> Option<[f32; 4]> {
         self.last_target
     }
@@ -173,6 +182,7 @@ impl GoalExpert {
             (axis, [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]])
         });
         let [tx, ty] = tilt_error(q, axis, reference);
+        let frame = rotation_columns(q);
         let step = self.plan.iter().position(|s| {
             !world.predicate_holds(&s.goal)
                 && !s.unless.as_ref().is_some_and(|u| world.predicate_holds(u))
@@ -201,18 +211,39 @@ impl GoalExpert {
                 object,
                 destination,
                 inside,
-            } => self.pick_place(world, &obs, &hand, object, destination, *inside),
+            } => self
+                .pick_place(world, &obs, &hand, object, destination, *inside)
+                .map(|(c, t)| (c, t, None)),
             Skill::Articulate { target, predicate } => self
-                .articulate(world, &hand, predicate, target)
-                .map(|c| (c, false)),
+                .articulate(world, &hand, &frame, axis, predicate, target)
+                .map(|(c, r)| (c, false, r)),
             Skill::Push { object, region } => self
                 .push(world, &obs, &hand, object, region)
-                .map(|c| (c, false)),
+                .map(|c| (c, false, None)),
         };
-        let Some((cmd, tight)) = cmd else {
+        let Some((mut cmd, tight, mut rotation)) = cmd else {
             self.last = Some((i, Phase::Unsupported));
             return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, 0.0], false);
         };
+        // Turned away from top-down (a front grasp) and near a fixture: back out, open.
+        let c = frame[axis.0];
+        let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
+        let tilted = a[0] * reference[0] + a[1] * reference[1] + a[2] * reference[2]
+            < BACK_OFF_TILT.cos();
+        if rotation.is_none()
+            && tilted
+            && clearance::fixture_distance(world, obs.grasp_site_position, 0.1) < BACK_OFF_CLEAR
+        {
+            let n = a[0].hypot(a[1]).max(1e-6);
+            let s = obs.grasp_site_position;
+            cmd = Command {
+                phase: Phase::Approach,
+                goal: [s[0] - 0.05 * a[0] / n, s[1] - 0.05 * a[1] / n, s[2]],
+                gripper: -1.0,
+                yaw_error: 0.0,
+            };
+            rotation = Some([0.0; 3]);
+        }
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
         let c = |v: f32, boost: f32| {
@@ -223,14 +254,15 @@ impl GoalExpert {
         let lining_up = tight && matches!(cmd.phase, Phase::Approach | Phase::Descend);
         let bxy = if lining_up { FINE_BOOST } else { BOOST };
         let r = |v: f32| (v / ROT_UNIT).clamp(-1.0, 1.0);
+        let [rx, ry, rz] = rotation.unwrap_or([tx, ty, cmd.yaw_error]);
         self.finish(
             [
                 c(cmd.goal[0] - site[0], bxy),
                 c(cmd.goal[1] - site[1], bxy),
                 c(cmd.goal[2] - site[2], BOOST),
-                r(tx),
-                r(ty),
-                r(cmd.yaw_error),
+                r(rx),
+                r(ry),
+                r(rz),
                 cmd.gripper,
             ],
             cmd.phase != Phase::Unsupported,
@@ -308,29 +340,41 @@ impl GoalExpert {
             .collect()
     }
 
+    /// The command of an open / close / turn step, and for a drawer pulled open by a front
+    /// grasp ([`front_grasp`]) the world rotation error to its front frame.
     fn articulate(
         &mut self,
         world: &World,
         hand: &HandState,
+        frame: &front_grasp::Frame,
+        axis: (usize, f32),
         predicate: &str,
         target: &str,
-    ) -> Option<Command> {
+    ) -> Option<(Command, Option<[f32; 3]>)> {
         let pg = articulate::part_goal(world, predicate, target)?;
         let view = articulate::part_view(world, &pg.fixture, &pg.joint)?;
         let opening = pg.open_sign == Some(pg.sign);
         if pg.slide {
             let h = articulate::handle(&view, pg.open_sign.unwrap_or(-pg.sign))?;
+            self.last_target = Some([h.centre[0], h.centre[1], h.centre[2], view.q]);
             Some(if opening {
-                contact_skills::pull(hand, &h)
+                let closing = match self.closing_axis {
+                    ClosingAxis::X => 0,
+                    ClosingAxis::Y => 1,
+                };
+                let want = front_grasp::front_frame(h.out, axis, closing, frame);
+                let e = front_grasp::orientation_error(frame, &want);
+                let turn = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+                (front_grasp::pull(hand, &h, turn), Some(e))
             } else {
-                contact_skills::push_in(hand, &h)
+                (contact_skills::push_in(hand, &h), None)
             })
         } else {
             let (_, _, radius, _) = articulate::push_point(&view, pg.sign)?;
             if opening && radius > articulate::DOOR_RADIUS {
                 return None;
             }
-            contact_skills::turn(hand, &view, pg.sign)
+            contact_skills::turn(hand, &view, pg.sign).map(|c| (c, None))
         }
     }
 
