@@ -189,6 +189,15 @@ fn main() -> Result<()> {
                     };
                     if args.trace {
                         let o = diag_object(&scene.spec, &obs);
+                        let w = env.world().expect("reset");
+                        let parts: Vec<f32> = scene
+                            .spec
+                            .fixtures
+                            .iter()
+                            .flat_map(|f| w.part_positions(&f.name, None))
+                            .map(|v| (v * 1000.0).round() / 1000.0)
+                            .collect();
+                        eprint!("parts {parts:?} ");
                         eprintln!(
                             "{steps:3} {:?} {:?} site {:?} obj {:?} tilt {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
                             expert.as_ref().and_then(|x| x.last()),

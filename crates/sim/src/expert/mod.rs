@@ -86,6 +86,11 @@ const BACK_OFF_TILT: f32 = 0.6;
 /// Distance of the site from the nearest fixture collider within which a turned hand backs
 /// out first (m).
 const BACK_OFF_CLEAR: f32 = 0.06;
+/// An open hand approaching its grasp goes straight up first while its finger tips are
+/// within `FIXTURE_UP_CLEAR` of a fixture collider and its goal is more than `FIXTURE_UP_XY`
+/// away horizontally (m).
+const FIXTURE_UP_CLEAR: f32 = 0.025;
+const FIXTURE_UP_XY: f32 = 0.04;
 
 /// The goal-driven expert.
 #[derive(Debug, Clone)]
@@ -225,24 +230,48 @@ impl GoalExpert {
             self.last = Some((i, Phase::Unsupported));
             return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, 0.0], false);
         };
-        // Turned away from top-down (a front grasp) and near a fixture: back out, open.
+        // Turned away from top-down (after a front grasp): near a fixture, back out along the
+        // approach axis, open; clear of it, turn back in place (a little up) before the skill
+        // moves on (turning while moving sweeps the palm into what it just left).
         let c = frame[axis.0];
         let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
         let tilted = a[0] * reference[0] + a[1] * reference[1] + a[2] * reference[2]
             < BACK_OFF_TILT.cos();
-        if rotation.is_none()
-            && tilted
-            && clearance::fixture_distance(world, obs.grasp_site_position, 0.1) < BACK_OFF_CLEAR
-        {
-            let n = a[0].hypot(a[1]).max(1e-6);
+        if rotation.is_none() && tilted {
             let s = obs.grasp_site_position;
+            let near = clearance::fixture_distance(world, s, 0.1) < BACK_OFF_CLEAR;
+            let n = a[0].hypot(a[1]).max(1e-6);
+            let (goal, r) = if near {
+                (
+                    [s[0] - 0.05 * a[0] / n, s[1] - 0.05 * a[1] / n, s[2]],
+                    [0.0; 3],
+                )
+            } else {
+                ([s[0], s[1], s[2] + 0.02], [tx, ty, 0.0])
+            };
             cmd = Command {
                 phase: Phase::Approach,
-                goal: [s[0] - 0.05 * a[0] / n, s[1] - 0.05 * a[1] / n, s[2]],
+                goal,
                 gripper: -1.0,
                 yaw_error: 0.0,
             };
-            rotation = Some([0.0; 3]);
+            rotation = Some(r);
+        } else if rotation.is_none()
+            && cmd.phase == Phase::Approach
+            && matches!(skill, Skill::PickPlace { .. })
+            && obs.gripper_command < -0.99
+        {
+            // The open hand about to move across with its finger tips next to a fixture (a
+            // drawer it just opened): straight up first, not across through the fixture.
+            let s = obs.grasp_site_position;
+            let r = self.fingertip_reach;
+            let tip = [s[0] + r * a[0], s[1] + r * a[1], s[2] + r * a[2]];
+            let across = (cmd.goal[0] - s[0]).hypot(cmd.goal[1] - s[1]);
+            if across > FIXTURE_UP_XY
+                && clearance::fixture_distance(world, tip, 0.1) < FIXTURE_UP_CLEAR
+            {
+                cmd.goal = [s[0], s[1], s[2] + 0.05];
+            }
         }
         self.last = Some((i, cmd.phase));
         let site = obs.grasp_site_position;
