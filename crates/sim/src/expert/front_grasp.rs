@@ -67,7 +67,12 @@ pub fn orientation_error(current: &Frame, desired: &Frame) -> [f32; 3] {
 /// down by [`PITCH`]; the closing column (`closing` index) lies in the vertical plane of `out`,
 /// perpendicular to the approach, with the sign nearest the current closing column (ties go
 /// to "up"); the third column completes a right-handed frame.
-pub fn front_frame(out: [f32; 2], approach: (usize, f32), closing: usize, current: &Frame) -> Frame {
+pub fn front_frame(
+    out: [f32; 2],
+    approach: (usize, f32),
+    closing: usize,
+    current: &Frame,
+) -> Frame {
     let (c, s) = (PITCH.cos(), PITCH.sin());
     let a = [-out[0] * c, -out[1] * c, -s];
     let up = [-out[0] * s, -out[1] * s, c];
@@ -140,8 +145,7 @@ pub fn pull(hand: &HandState, h: &Handle, turn: f32) -> Command {
         };
     }
     let closing = hand.command > c_target + 0.13;
-    let at = to_g < 0.005
-        || (hand.settled && to_g < 0.012 && l.abs() < LINE && dz.abs() < LINE);
+    let at = to_g < 0.005 || (hand.settled && to_g < 0.012 && l.abs() < LINE && dz.abs() < LINE);
     if (closing && to_g < 0.02) || at {
         return Command {
             phase: Phase::Close,
@@ -161,11 +165,7 @@ pub fn pull(hand: &HandState, h: &Handle, turn: f32) -> Command {
             yaw_error: 0.0,
         };
     }
-    let pre = [
-        g[0] + STANDOFF * out[0],
-        g[1] + STANDOFF * out[1],
-        g[2],
-    ];
+    let pre = [g[0] + STANDOFF * out[0], g[1] + STANDOFF * out[1], g[2]];
     let off = (site[0] - pre[0]).hypot(site[1] - pre[1]);
     let goal = if off > 0.03 {
         [pre[0], pre[1], site[2].max(pre[2])]
@@ -231,7 +231,10 @@ mod tests {
         // Far above the table: to the stand-off point at the current height, pre-shaping.
         let c = pull(&hand([-0.2, 0.0, 1.2], -1.0, 0.04), &BAR, 1.0);
         assert_eq!(c.phase, Phase::Approach);
-        assert!((c.goal[1] - (g[1] + STANDOFF)).abs() < 1e-5 && c.goal[2] == 1.2, "{c:?}");
+        assert!(
+            (c.goal[1] - (g[1] + STANDOFF)).abs() < 1e-5 && c.goal[2] == 1.2,
+            "{c:?}"
+        );
         assert_eq!(c.gripper, 1.0, "pre-shapes towards a half-open hand");
         // Lined up in front, turned and pre-shaped (command -0.25: 2.5 cm a finger): goes in.
         let front = [g[0], g[1] + 0.08, g[2]];
@@ -246,6 +249,9 @@ mod tests {
         assert_eq!((c.phase, c.gripper), (Phase::Close, 1.0));
         let c = pull(&hand(g, 1.0, 0.008), &BAR, 0.02);
         assert_eq!(c.phase, Phase::Pull);
-        assert!(c.goal[1] > g[1] + 0.05 && (c.goal[2] - g[2]).abs() < 1e-6, "{c:?}");
+        assert!(
+            c.goal[1] > g[1] + 0.05 && (c.goal[2] - g[2]).abs() < 1e-6,
+            "{c:?}"
+        );
     }
 }

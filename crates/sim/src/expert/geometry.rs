@@ -97,6 +97,9 @@ pub struct ObjectGeometry {
     /// A single box primitive: its faces are flat, so the fingers are squared to them even
     /// when its footprint is square.
     pub boxy: bool,
+    /// The points of a boxed compound's largest box (its body: a carton under its gable
+    /// roof), empty otherwise; see [`roofed_top`](Self::roofed_top).
+    pub core: Vec<[f32; 3]>,
 }
 
 impl ObjectGeometry {
@@ -138,6 +141,7 @@ impl ObjectGeometry {
                     rim: [0.0, 0.0, *radius],
                     ball: false,
                     boxy: false,
+                    core: Vec::new(),
                 };
             }
         };
@@ -164,6 +168,17 @@ impl ObjectGeometry {
         let hollow = geoms.len() > 3 && !covers_centre && height < 3.0 * half_w;
         let ball = geoms.len() == 1 && geoms[0].kind == GeomKind::Sphere;
         let boxy = geoms.len() == 1 && geoms[0].kind == GeomKind::Box;
+        let volume = |g: &GeomSpec| g.size.iter().take(3).product::<f32>();
+        let core = if geoms.len() > 1 && !hollow && geoms.iter().all(|g| g.kind == GeomKind::Box) {
+            geoms
+                .iter()
+                .zip(&per_geom)
+                .max_by(|a, b| volume(a.0).total_cmp(&volume(b.0)))
+                .map(|(_, p)| p.clone())
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         Self {
             points,
             hollow,
@@ -171,6 +186,7 @@ impl ObjectGeometry {
             rim,
             ball,
             boxy,
+            core,
         }
     }
 
@@ -180,6 +196,34 @@ impl ObjectGeometry {
             let r = rotate(quat, p);
             [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
         }))
+    }
+
+    /// World height of the top of a boxed compound's body ([`core`](Self::core)) at
+    /// `position`, `quat` when the parts above it cover it like a roof (their horizontal
+    /// extent, in one direction, at least 80 % of the body's narrow side: a carton's gable),
+    /// not a cap or a handle; `None` otherwise. Fingers closing on a roof's slopes squeeze the
+    /// object out of the grasp; they close on the body below it.
+    pub fn roofed_top(&self, position: [f32; 3], quat: [f32; 4]) -> Option<f32> {
+        if self.core.is_empty() {
+            return None;
+        }
+        let world = |p: &[f32; 3]| {
+            let r = rotate(quat, *p);
+            [r[0] + position[0], r[1] + position[1], r[2] + position[2]]
+        };
+        let (clo, chi) = bounds(self.core.iter().map(world));
+        let (ulo, uhi) = bounds(
+            self.points
+                .iter()
+                .map(world)
+                .filter(|p| p[2] > chi[2] + 0.002),
+        );
+        if uhi[2] < ulo[2] {
+            return None;
+        }
+        let narrow = (chi[0] - clo[0]).min(chi[1] - clo[1]);
+        let upper = (uhi[0] - ulo[0]).max(uhi[1] - ulo[1]);
+        (upper >= 0.8 * narrow).then_some(chi[2])
     }
 
     /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`.
@@ -325,6 +369,40 @@ mod tests {
             "{ type = \"cylinder\", radius = 0.03, height = 0.1 }",
         ));
         assert!(can.closing_across(q).is_none());
+    }
+
+    #[test]
+    fn a_cartons_body_is_under_its_roof_a_single_box_has_none() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenes/libero/libero_object/07_pick_up_the_milk_and_place_it_in_the_basket.toml"
+        );
+        let scene = crate::scene::Scene::load(path).expect("scene");
+        let milk = scene
+            .spec
+            .objects
+            .iter()
+            .find(|o| o.name == "milk_1")
+            .expect("milk");
+        let g = ObjectGeometry::of(milk);
+        // Standing as spawned (its body's long axis is the object's y, turned up).
+        let q = wxyz_to_xyzw(milk.spawn_quat.expect("spawn quat"));
+        let top = g
+            .roofed_top([0.0, 0.0, 0.0], q)
+            .expect("the gable covers the body");
+        let (_, hi) = g.world_bounds([0.0, 0.0, 0.0], q);
+        // The body's top (0.0398 in the object frame) is 2.2 cm under the ridge (0.0619).
+        assert!((top - 0.0398).abs() < 1e-3, "{top}");
+        assert!(hi[2] - top > 0.02, "{} {top}", hi[2]);
+        let spec: ObjectSpec = toml::from_str(
+            "name = \"b\"\nshape = { type = \"box\", size = [0.04, 0.10, 0.05] }\nmass = 0.1\ncolor = [0.5, 0.5, 0.5]",
+        )
+        .expect("object");
+        assert!(
+            ObjectGeometry::of(&spec)
+                .roofed_top([0.0; 3], [0.0, 0.0, 0.0, 1.0])
+                .is_none()
+        );
     }
 
     #[test]

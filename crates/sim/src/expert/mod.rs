@@ -235,8 +235,8 @@ impl GoalExpert {
         // moves on (turning while moving sweeps the palm into what it just left).
         let c = frame[axis.0];
         let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
-        let tilted = a[0] * reference[0] + a[1] * reference[1] + a[2] * reference[2]
-            < BACK_OFF_TILT.cos();
+        let tilted =
+            a[0] * reference[0] + a[1] * reference[1] + a[2] * reference[2] < BACK_OFF_TILT.cos();
         if rotation.is_none() && tilted {
             let s = obs.grasp_site_position;
             let near = clearance::fixture_distance(world, s, 0.1) < BACK_OFF_CLEAR;

@@ -144,6 +144,10 @@ pub struct Hand {
     pub near_base: Option<[f32; 2]>,
 }
 
+/// Depth of the grasp site below the top of a roofed body ([`ObjectGeometry::roofed_top`]):
+/// the pads (16 mm, from 11.6 mm behind the site to 4.4 mm past it) stay 1 cm below the
+/// roof (m).
+const ROOF_DEPTH: f32 = 0.015;
 /// Height of the finger tips above a ball's equator at its grasp (m).
 const BALL_TIPS_ABOVE: f32 = 0.005;
 /// How far an open finger reaches from the grasp site along the closing axis (m).
@@ -245,7 +249,11 @@ pub fn view(
         } else {
             (0.5 * height).min(0.02)
         };
-        let z = (hi[2] - depth).max(lo[2] + min_grasp_height.min(0.6 * height));
+        let low = lo[2] + min_grasp_height.min(0.6 * height);
+        let z = geometry
+            .roofed_top(position, quat)
+            .map_or(hi[2] - depth, |t| (hi[2] - depth).min(t - ROOF_DEPTH))
+            .max(low);
         // Across the narrow side, or across the pair of faces of a square box nearest the
         // current closing direction, never across its corners.
         let yaw = across.map_or(0.0, |a| {
