@@ -1,8 +1,8 @@
 //! The goal-driven expert's contact skills and the Piper tasks, each from a fixed initial
 //! state with LIBERO's protocol (10 wait steps, then the suite's step limit): turning the
-//! stove's knob on (LIBERO-goal 7), removing the cuboid from the blue plate (Piper), and the
-//! shipped Piper initial states, and LIBERO-10 task 2 (knob on, then the moka pot). All run in
-//! about a second in release.
+//! stove's knob on (LIBERO-goal 7), pulling a drawer open (LIBERO-goal 0), removing the
+//! cuboid from the blue plate (Piper), and the shipped Piper initial states, and LIBERO-10
+//! task 2 (knob on, then the moka pot). All run in about a second in release.
 
 use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS, step_limit};
 use phaselora::libero_scenes::scene_path;
@@ -48,6 +48,16 @@ fn turns_the_stove_on_by_pushing_its_knob() {
     let (ok, steps, phases) = episode(s, 0, step_limit("libero_goal").unwrap());
     assert!(ok, "not on after {steps} steps; phases {phases:?}");
     assert!(phases.contains(&Phase::Turn), "{phases:?}");
+}
+
+#[test]
+fn pulls_the_middle_drawer_open_by_a_front_grasp_of_its_handle() {
+    // LIBERO-goal 0: the middle drawer's bar sits 5.7 cm under the top drawer's bar, so only
+    // a front grasp (hand turned horizontal, fingers closing vertically) reaches it.
+    let s = scene("scenes/libero", "libero_goal", 0);
+    let (ok, steps, phases) = episode(s, 0, step_limit("libero_goal").unwrap());
+    assert!(ok, "not open after {steps} steps; phases {phases:?}");
+    assert!(phases.contains(&Phase::Pull), "{phases:?}");
 }
 
 #[test]
