@@ -3,8 +3,8 @@
 //! world are read every step, and the hand's phase follows from where it is.
 //!
 //! - Slide parts (drawers), pulled out: the handle (the part's boxes that stick out furthest
-//!   along the opening direction) is grasped top-down with the fingers closing along the
-//!   opening direction, pre-shaped to the handle's depth, and pulled.
+//!   along the opening direction) is grasped from the front, the hand turned horizontal and
+//!   the fingers closing vertically across the bar, and pulled ([`super::front_grasp`]).
 //! - Slide parts pushed in: the closed hand goes down in front of the handle and pushes it.
 //! - Hinge parts (stove knob, microwave door): the closed hand pushes the part's point that
 //!   lies farthest from the hinge axis along the tangent of the wanted rotation; the contact

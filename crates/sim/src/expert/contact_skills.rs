@@ -1,7 +1,8 @@
 //! The hand motions of the skills that move things by contact rather than by carrying them:
-//! pulling a drawer by its handle, pushing a drawer in, turning a hinge part (knob, door) by
-//! pushing it along its arc, and pushing an object across the table. Each is a pure function
-//! of the hand and the part / object at this step (phases derived, never remembered).
+//! pushing a drawer in, turning a hinge part (knob, door) by pushing it along its arc, and
+//! pushing an object across the table (pulling a drawer out is [`super::front_grasp`]). Each
+//! is a pure function of the hand and the part / object at this step (phases derived, never
+//! remembered).
 
 use super::articulate::{Handle, PartView, push_point};
 use super::pick_place::Phase;
@@ -42,10 +43,6 @@ fn xy(a: [f32; 3], b: [f32; 3]) -> f32 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
 fn along(a: [f32; 3], b: [f32; 3], d: [f32; 2]) -> f32 {
     (a[0] - b[0]) * d[0] + (a[1] - b[1]) * d[1]
 }
@@ -81,67 +78,6 @@ pub(crate) fn preshape(command: f32, target: f32) -> (f32, bool) {
         (-1.0, false)
     } else {
         (0.0, true)
-    }
-}
-
-/// Pulls a drawer out by its handle (`pull` = the unit horizontal direction the handle moves).
-pub fn pull(hand: &HandState, h: &Handle) -> Command {
-    let site = hand.site;
-    let out = h.out;
-    // Grasp at the handle's centre, the site 3 mm below the handle's top: the pads (16 mm,
-    // centred 3.6 mm below the Panda's site) cover the bar and the palm stays as high as it
-    // can (a cabinet top overhangs the top drawer's handle).
-    let gp = [h.centre[0], h.centre[1], h.top - 0.003];
-    let yaw_error = crate::scripted::wrap(
-        out[1].atan2(out[0]) - hand.closing_yaw,
-        std::f32::consts::PI,
-    );
-    // Smallest reachable opening (command -1 + 0.25 k) that clears the handle by 2 mm: the
-    // inner finger goes down between the handle and the drawer front.
-    let need = 0.5 * h.depth + 0.002;
-    let k = ((1.0 - need / hand.open_opening) * 8.0)
-        .floor()
-        .clamp(0.0, 8.0);
-    let c_target = -1.0 + 0.25 * k;
-    let to_gp = dist(site, gp);
-    let closed = hand.command >= 0.999;
-    let holding = closed && !hand.fingers_moving && hand.opening > 0.002 && to_gp < 0.03;
-    if holding {
-        let goal = [site[0] + 0.06 * out[0], site[1] + 0.06 * out[1], gp[2]];
-        return Command {
-            phase: Phase::Pull,
-            goal,
-            gripper: 1.0,
-            yaw_error,
-        };
-    }
-    let closing = hand.command > c_target + 0.13;
-    let at = to_gp < 0.005 || (hand.settled && to_gp < 0.012 && xy(site, gp) < 0.006);
-    if (closing && to_gp < 0.02) || at {
-        return Command {
-            phase: Phase::Close,
-            goal: gp,
-            gripper: 1.0,
-            yaw_error,
-        };
-    }
-    let (g, shaped) = preshape(hand.command, c_target);
-    let aligned = yaw_error.abs() < 0.05 || (hand.settled && yaw_error.abs() < 0.1);
-    let clear_z = h.top + 0.06;
-    let mut goal = approach(site, gp, clear_z, 0.005);
-    if !(shaped && aligned) && goal[2] < site[2] {
-        // Not ready to go down: hold the height.
-        goal[2] = site[2];
-    }
-    Command {
-        phase: if goal[2] < site[2] - 0.005 {
-            Phase::Descend
-        } else {
-            Phase::Approach
-        },
-        goal,
-        gripper: g,
-        yaw_error,
     }
 }
 

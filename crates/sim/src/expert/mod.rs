@@ -15,9 +15,12 @@
 //! Skills: pick (top-down; hollow objects by their rim, fingers across the wall; boxes with
 //! the fingers across their narrow side), place on (object, table region, fixture site),
 //! place in (basket, bowl, caddy, drawer, microwave: sites are targets like any site), open a
-//! drawer (grasp its handle, pull), close a drawer (push its handle), turn a knob or close a
-//! door (push the part's outermost point along its arc: [`articulate`],
-//! [`contact_skills`]) and push an object to a table region. Pulling a door open has no skill:
+//! drawer (grasp its handle bar from the front, the hand turned horizontal, and pull:
+//! [`front_grasp`]; a hand turned that way backs out and turns back before the next skill),
+//! close a drawer (push its handle), turn a knob or close a door (push the part's outermost
+//! point along its arc: [`articulate`], [`contact_skills`]) and push an object to a table
+//! region. An open hand about to move across with its finger tips next to a fixture goes up
+//! first. Pulling a door open has no skill:
 //! [`GoalExpert::for_scene`] returns [`ExpertError::NoSkill`] for such goals, and an implied
 //! one reports [`Phase::Unsupported`] at run time.
 //!
