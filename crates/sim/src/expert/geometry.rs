@@ -75,6 +75,9 @@ fn geom_points(g: &GeomSpec) -> Vec<[f32; 3]> {
         .collect()
 }
 
+/// Largest height of a roof over a boxed body, as a share of the body's height
+/// ([`ObjectGeometry::roofed_top`]).
+const ROOF_HEIGHT: f32 = 0.3;
 /// Depth below an object's top of the points that make its rim (m).
 pub const RIM_SLICE: f32 = 0.008;
 
@@ -200,8 +203,8 @@ impl ObjectGeometry {
 
     /// World height of the top of a boxed compound's body ([`core`](Self::core)) at
     /// `position`, `quat` when the parts above it cover it like a roof (their horizontal
-    /// extent, in one direction, at least 80 % of the body's narrow side: a carton's gable),
-    /// not a cap or a handle; `None` otherwise. Fingers closing on a roof's slopes squeeze the
+    /// extent, in one direction, at least 80 % of the body's narrow side, and at most 30 % of
+    /// its height tall: a carton's gable), not a bottle's neck and cap; `None` otherwise. Fingers closing on a roof's slopes squeeze the
     /// object out of the grasp; they close on the body below it.
     pub fn roofed_top(&self, position: [f32; 3], quat: [f32; 4]) -> Option<f32> {
         if self.core.is_empty() {
@@ -223,7 +226,10 @@ impl ObjectGeometry {
         }
         let narrow = (chi[0] - clo[0]).min(chi[1] - clo[1]);
         let upper = (uhi[0] - ulo[0]).max(uhi[1] - ulo[1]);
-        (upper >= 0.8 * narrow).then_some(chi[2])
+        // A roof is low: at most 30 % of the body's height (a bottle's shoulders, neck and
+        // cap rise as high as its body or higher).
+        let low = uhi[2] - chi[2] <= ROOF_HEIGHT * (chi[2] - clo[2]);
+        (upper >= 0.8 * narrow && low).then_some(chi[2])
     }
 
     /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`.
@@ -372,7 +378,7 @@ mod tests {
     }
 
     #[test]
-    fn a_cartons_body_is_under_its_roof_a_single_box_has_none() {
+    fn a_cartons_body_is_under_its_roof_a_box_or_a_bottle_has_none() {
         let path = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../scenes/libero/libero_object/07_pick_up_the_milk_and_place_it_in_the_basket.toml"
@@ -401,6 +407,24 @@ mod tests {
         assert!(
             ObjectGeometry::of(&spec)
                 .roofed_top([0.0; 3], [0.0, 0.0, 0.0, 1.0])
+                .is_none()
+        );
+        // A bottle: its shoulders, neck and cap are no roof (grasped at the neck as before).
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenes/libero/libero_object/04_pick_up_the_ketchup_and_place_it_in_the_basket.toml"
+        );
+        let scene = crate::scene::Scene::load(path).expect("scene");
+        let ketchup = scene
+            .spec
+            .objects
+            .iter()
+            .find(|o| o.name == "ketchup_1")
+            .expect("ketchup");
+        let q = wxyz_to_xyzw(ketchup.spawn_quat.expect("spawn quat"));
+        assert!(
+            ObjectGeometry::of(ketchup)
+                .roofed_top([0.0; 3], q)
                 .is_none()
         );
     }
