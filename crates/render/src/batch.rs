@@ -91,9 +91,34 @@ pub(crate) struct RenderState {
     floor: Arc<Mesh>,
     /// Per-camera culling on the CPU (`cull.rs`); off only to check that it changes no pixel.
     pub(crate) cull: bool,
+    /// Level of detail: a camera leaves out a mesh's [`Detail`](crate::mesh::Detail) (a thin
+    /// box's edge faces) where its width projects to fewer pixels than this; 0 draws every
+    /// triangle ([`Renderer::set_lod_pixels`](crate::Renderer::set_lod_pixels)).
+    pub(crate) lod_pixels: f32,
+    /// This batch's leaf meshes, world after world.
+    shapes: Vec<ShapeRange>,
     /// The triangles each camera draws, camera after camera (the index buffer).
     camera_indices: Vec<u32>,
     clip: Vec<phaselora_sim::rapier3d::glamx::Vec4>,
+}
+
+/// Default level of detail ([`Renderer::set_lod_pixels`](crate::Renderer::set_lod_pixels)):
+/// a thin box's edge faces are left out where they are narrower than one pixel (a LIBERO
+/// bowl's 1.4-2.6 mm walls and a ramekin's 5 mm ones seen from the agentview, 0.2-0.7 px at
+/// 1.1 m; the wrist camera keeps them within about 20 cm).
+pub const DEFAULT_LOD_PIXELS: f32 = 1.0;
+
+/// One pushed leaf mesh in the batch's vertex and triangle lists.
+struct ShapeRange {
+    /// Range of `RenderState::vertices`.
+    vertices: Range<usize>,
+    /// Range of `RenderState::indices`.
+    indices: Range<usize>,
+    /// Where its detail starts in `indices`, and how wide the detail is (m).
+    detail: Option<(usize, f32)>,
+    /// Bounding sphere, world space.
+    centre: Vec3,
+    radius: f32,
 }
 
 struct CameraJob {
@@ -118,6 +143,8 @@ impl RenderState {
             targets: HashMap::new(),
             floor: Arc::new(Mesh::default()),
             cull: true,
+            lod_pixels: DEFAULT_LOD_PIXELS,
+            shapes: Vec::new(),
             camera_indices: Vec::new(),
             clip: Vec::new(),
         };
@@ -143,7 +170,81 @@ impl RenderState {
             return;
         }
         let mesh = self.mesh(shape);
-        push_mesh(&mut self.vertices, &mut self.indices, &mesh, model, color);
+        self.push_mesh(&mesh, model, color);
+    }
+
+    /// Appends `mesh` moved by the rigid transform `model`, in `color`, and records it.
+    fn push_mesh(&mut self, mesh: &Mesh, model: Mat4, color: [f32; 3]) {
+        let (v0, i0) = (self.vertices.len(), self.indices.len());
+        push_mesh(&mut self.vertices, &mut self.indices, mesh, model, color);
+        self.shapes.push(ShapeRange {
+            vertices: v0..self.vertices.len(),
+            indices: i0..self.indices.len(),
+            detail: mesh.detail.map(|d| (i0 + d.first_index, d.width)),
+            centre: model.transform_point3(mesh.centre),
+            radius: mesh.radius,
+        });
+    }
+
+    /// Appends to `camera_indices` the triangles of `shapes` (one world's, whose vertices start
+    /// at `base`) that the camera with `view_proj` and image `size` draws: per shape, all of
+    /// its triangles but its detail where that is narrower than `lod_pixels` on screen; with
+    /// culling, only those [`cull`](crate::cull) lets through, skipping whole shapes whose
+    /// bounding sphere lies beyond one clip plane (then every triangle of theirs would be
+    /// culled too) without transforming their vertices.
+    fn camera_triangles(
+        &mut self,
+        view_proj: Mat4,
+        size: (u32, u32),
+        shapes: Range<usize>,
+        base: usize,
+    ) {
+        // Pixels per metre across at unit depth (clip w is the depth in front of the camera,
+        // and the first two rows of a perspective view-projection scale the camera's x and y
+        // axes by the projection's focal factors).
+        let rows = [0, 1, 2, 3].map(|i| view_proj.row(i));
+        let focal = (rows[0].truncate().length() * 0.5 * size.0 as f32)
+            .max(rows[1].truncate().length() * 0.5 * size.1 as f32);
+        // Clip planes as world-space half-spaces `p . (x, 1) >= 0`, normalised: left, right,
+        // bottom, top, near (wgpu's z >= 0), far.
+        let planes = [
+            rows[3] + rows[0],
+            rows[3] - rows[0],
+            rows[3] + rows[1],
+            rows[3] - rows[1],
+            rows[2],
+            rows[3] - rows[2],
+        ]
+        .map(|p| p / p.truncate().length().max(1e-12));
+        if self.cull {
+            self.clip
+                .resize(self.vertices.len() - base, Default::default());
+        }
+        for s in &self.shapes[shapes] {
+            let c = s.centre.extend(1.0);
+            let mut end = s.indices.end;
+            if let Some((from, width)) = s.detail {
+                let depth = rows[3].dot(c) - s.radius;
+                if depth > crate::camera::NEAR && width * focal < self.lod_pixels * depth {
+                    end = from;
+                }
+            }
+            let tris = &self.indices[s.indices.start..end];
+            if !self.cull {
+                self.camera_indices.extend_from_slice(tris);
+                continue;
+            }
+            // A margin keeps the sphere test strictly on the safe side of rounding.
+            if planes.iter().any(|p| p.dot(c) < -s.radius - 1e-4) {
+                continue;
+            }
+            crate::cull::clip_positions(
+                view_proj,
+                self.vertices[s.vertices.clone()].iter().map(|v| v.position),
+                &mut self.clip[s.vertices.start - base..s.vertices.end - base],
+            );
+            crate::cull::append_visible(&self.clip, base as u32, tris, &mut self.camera_indices);
+        }
     }
 
     /// Renders every camera of `jobs` (a world and the cameras to render in it) in one queue
@@ -156,12 +257,13 @@ impl RenderState {
         self.vertices.clear();
         self.indices.clear();
         self.camera_indices.clear();
+        self.shapes.clear();
         let mut uniforms: Vec<u8> = Vec::new();
         let mut cameras: Vec<CameraJob> = Vec::new();
         let mut layers: HashMap<(u32, u32), u32> = HashMap::new();
         for (w, (world, specs)) in jobs.iter().enumerate() {
-            let first = self.indices.len();
             let first_vertex = self.vertices.len();
+            let first_shape = self.shapes.len();
             // Nearest things first (the robot and objects come last in the world's list, the
             // table first, the floor is last of all) so that the depth test rejects hidden
             // fragments before they are shaded.
@@ -171,29 +273,17 @@ impl RenderState {
             }
             let floor = Mat4::from_translation(Vec3::new(0.0, 0.0, -0.005));
             let floor_mesh = self.floor.clone();
-            push_mesh(
-                &mut self.vertices,
-                &mut self.indices,
-                &floor_mesh,
-                floor,
-                FLOOR_COLOR,
-            );
+            self.push_mesh(&floor_mesh, floor, FLOOR_COLOR);
+            let world_shapes = first_shape..self.shapes.len();
             for spec in specs.iter() {
                 let view = CameraView::from_spec(spec, world)?;
                 let start = self.camera_indices.len() as u32;
-                let world_indices = &self.indices[first..];
-                if self.cull {
-                    crate::cull::visible_triangles(
-                        view.view_projection(),
-                        self.vertices[first_vertex..].iter().map(|v| v.position),
-                        first_vertex as u32,
-                        world_indices,
-                        &mut self.clip,
-                        &mut self.camera_indices,
-                    );
-                } else {
-                    self.camera_indices.extend_from_slice(world_indices);
-                }
+                self.camera_triangles(
+                    view.view_projection(),
+                    (view.width, view.height),
+                    world_shapes.clone(),
+                    first_vertex,
+                );
                 let range = start..self.camera_indices.len() as u32;
                 let size = (view.width, view.height);
                 let layer = layers.entry(size).or_insert(0);

@@ -60,18 +60,20 @@ fn may_be_visible(a: Vec4, b: Vec4, c: Vec4) -> bool {
     p - q >= -BACK_MARGIN * (p.abs() + q.abs())
 }
 
-/// Appends to `out` the triangles of `indices` (into `positions`, world space) that the camera
-/// with `view_proj` may draw, in their order. `clip` is scratch space.
-pub(crate) fn visible_triangles(
+/// Clip coordinates of world-space `positions` under `view_proj`, into `clip` (as long).
+pub(crate) fn clip_positions(
     view_proj: Mat4,
     positions: impl ExactSizeIterator<Item = [f32; 3]>,
-    base: u32,
-    indices: &[u32],
-    clip: &mut Vec<Vec4>,
-    out: &mut Vec<u32>,
+    clip: &mut [Vec4],
 ) {
-    clip.clear();
-    clip.extend(positions.map(|p| view_proj * Vec4::new(p[0], p[1], p[2], 1.0)));
+    for (c, p) in clip.iter_mut().zip(positions) {
+        *c = view_proj * Vec4::new(p[0], p[1], p[2], 1.0);
+    }
+}
+
+/// Appends to `out` the triangles of `indices` that the camera may draw, in their order;
+/// `clip[i - base]` holds the clip coordinates of vertex `i` ([`clip_positions`]).
+pub(crate) fn append_visible(clip: &[Vec4], base: u32, indices: &[u32], out: &mut Vec<u32>) {
     for t in indices.chunks_exact(3) {
         let v = |i: u32| clip[(i - base) as usize];
         if may_be_visible(v(t[0]), v(t[1]), v(t[2])) {

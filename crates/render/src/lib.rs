@@ -29,7 +29,7 @@ mod renderer;
 mod target;
 mod vec_env;
 
-pub use batch::{BACKGROUND, FLOOR_COLOR};
+pub use batch::{BACKGROUND, DEFAULT_LOD_PIXELS, FLOOR_COLOR};
 pub use camera::CameraView;
 pub use error::{RenderError, SOFTWARE_DRIVER_PACKAGE};
 pub use gpu::{Gpu, GpuOptions};

@@ -28,6 +28,22 @@ pub(crate) struct Vertex {
 pub(crate) struct Mesh {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
+    /// Bounding sphere (shape frame): a camera skips the whole mesh when the sphere lies
+    /// beyond one clip plane, and measures its level of detail at the sphere's nearest depth.
+    pub centre: Vec3,
+    pub radius: f32,
+    /// The mesh's fine detail, which a camera may leave out where it is too small to see.
+    pub detail: Option<Detail>,
+}
+
+/// Triangles of a mesh that are narrower than `width` (m) across: the last ones, from
+/// `first_index` (into [`Mesh::indices`]) on. A thin box's four edge faces are such strips
+/// around its two large faces (`batch.rs` leaves them out of a camera's triangles where
+/// `width` projects to fewer pixels than the renderer's level-of-detail threshold).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Detail {
+    pub first_index: usize,
+    pub width: f32,
 }
 
 impl Mesh {
@@ -46,6 +62,19 @@ impl Mesh {
                 mesh.vertices.len() as u32 - 1
             });
             mesh.indices.push(i);
+        }
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for v in &mesh.vertices {
+            lo = lo.min(v.position.into());
+            hi = hi.max(v.position.into());
+        }
+        if !mesh.vertices.is_empty() {
+            mesh.centre = 0.5 * (lo + hi);
+            mesh.radius = mesh
+                .vertices
+                .iter()
+                .map(|v| (Vec3::from(v.position) - mesh.centre).length())
+                .fold(0.0, f32::max);
         }
         mesh
     }
@@ -118,7 +147,7 @@ pub(crate) fn fingerprint(shape: &dyn Shape) -> u64 {
 pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
     let mesh = match shape.as_typed_shape() {
         TypedShape::Compound(_) => return None,
-        TypedShape::Cuboid(c) => flat(c.to_trimesh()),
+        TypedShape::Cuboid(c) => return Some(cuboid(c.half_extents)),
         TypedShape::ConvexPolyhedron(p) => flat(drawn_hull(p)),
         TypedShape::TriMesh(m) => flat((m.vertices().to_vec(), m.indices().to_vec())),
         TypedShape::Ball(b) => {
@@ -157,6 +186,24 @@ pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
         }
     };
     Some(Mesh::from_triangles(mesh))
+}
+
+/// A box with its two largest faces (across its thinnest axis) first and its four edge faces
+/// after them, as [`Detail`] as wide as the box is thick.
+fn cuboid(half: Vec3) -> Mesh {
+    let shape = phaselora_sim::rapier3d::parry::shape::Cuboid::new(half);
+    let thin = half.min_position();
+    let tris = flat(shape.to_trimesh());
+    let (large, edges): (Vec<&[Vertex]>, Vec<&[Vertex]>) =
+        tris.chunks(3).partition(|t| t[0].normal[thin].abs() > 0.5);
+    let first_index = 3 * large.len();
+    let mut mesh =
+        Mesh::from_triangles(large.into_iter().chain(edges).flatten().copied().collect());
+    mesh.detail = Some(Detail {
+        first_index,
+        width: 2.0 * half[thin],
+    });
+    mesh
 }
 
 /// Convex hulls with more than this many vertices are drawn simplified ([`drawn_hull`]).
@@ -274,6 +321,16 @@ mod tests {
     fn cuboid_has_twelve_outward_triangles() {
         let m = tessellate(&Cuboid::new(Vec3::new(0.1, 0.2, 0.3))).unwrap();
         assert_eq!(m.indices.len(), 36);
+        // The two faces across the thinnest axis (x) first, the four edge faces as detail.
+        let detail = m.detail.unwrap();
+        assert_eq!(detail.first_index, 12);
+        assert!((detail.width - 0.2).abs() < 1e-6);
+        for (i, tri) in m.indices.chunks(3).enumerate() {
+            let n = m.vertices[tri[0] as usize].normal;
+            assert_eq!(n[0].abs() > 0.5, i < 4, "triangle {i}: normal {n:?}");
+        }
+        assert!(m.centre.length() < 1e-6);
+        assert!((m.radius - Vec3::new(0.1, 0.2, 0.3).length()).abs() < 1e-5);
         assert_eq!(
             m.vertices.len(),
             24,

@@ -62,6 +62,18 @@ impl Renderer {
         }
     }
 
+    /// Sets the level of detail for every clone of this handle: each camera leaves out the
+    /// edge faces of a thin box (its four faces around the thinnest axis) where the box's
+    /// thickness, at the nearest depth of its bounding sphere, spans fewer than `pixels` pixels
+    /// of that camera's image ([`DEFAULT_LOD_PIXELS`](crate::DEFAULT_LOD_PIXELS) = 1 unless
+    /// set: such a strip covers at most one pixel centre across); 0 draws every triangle.
+    /// Culling stays exact on top of it (`cull.rs`).
+    pub fn set_lod_pixels(&self, pixels: f32) {
+        if let Ok(mut state) = self.shared.state.lock() {
+            state.lod_pixels = pixels.max(0.0);
+        }
+    }
+
     /// Renders `cameras` of one world (one queue submission).
     pub fn render_cameras(
         &self,

@@ -149,6 +149,9 @@ pub(crate) fn bench(args: &Args) -> Result<()> {
         None
     } else {
         let r = Renderer::new(&GpuOptions::default())?;
+        if let Some(px) = args.lod_pixels {
+            r.set_lod_pixels(px);
+        }
         eprintln!("adapter: {}", r.gpu().adapter_description());
         Some(r)
     };

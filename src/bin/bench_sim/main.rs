@@ -45,6 +45,10 @@ struct Args {
     /// without a GPU).
     #[arg(long)]
     no_cameras: bool,
+    /// With `--libero`: the renderer's level of detail (`Renderer::set_lod_pixels`; 0 draws
+    /// every triangle; default: the renderer's).
+    #[arg(long)]
+    lod_pixels: Option<f32>,
     /// Instead: episodes per minute of the goal-driven expert on LIBERO-Spatial (LIBERO's
     /// protocol, one env, no cameras; `expert.rs`), median over `--runs`.
     #[arg(long)]

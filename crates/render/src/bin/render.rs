@@ -80,6 +80,10 @@ struct Args {
     /// Render only these cameras (repeatable); all of the scene's cameras by default.
     #[arg(long = "camera")]
     cameras: Vec<String>,
+    /// Level of detail: leave out a thin box's edge faces where its thickness spans fewer
+    /// pixels than this (`Renderer::set_lod_pixels`; 0 draws every triangle).
+    #[arg(long)]
+    lod_pixels: Option<f32>,
 }
 
 fn main() {
@@ -124,6 +128,9 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
         taken += 1;
     }
     let renderer = Renderer::new(&GpuOptions::default())?;
+    if let Some(px) = args.lod_pixels {
+        renderer.set_lod_pixels(px);
+    }
     let world = env.world().ok_or("the env has no world after reset")?;
     let declared = &env.scene().spec.cameras;
     if declared.is_empty() {
