@@ -27,12 +27,12 @@
 # budget. Resumable: finished stages are skipped, an interrupted training continues from its
 # last checkpoint.
 #
-#   OUT=runs/learned/r6 NEW_PER_SCENE=25 PRE_STEPS=4000 FT_STEPS=1500 experiments/learned_round6.sh
+#   OUT=runs/learned/r6 NEW_PER_SCENE=40 PRE_STEPS=4000 FT_STEPS=1500 experiments/learned_round6.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/learned/r6}
 NEW_SCENES=${NEW_SCENES:-scenes/piper_pretrain}
-NEW_PER_SCENE=${NEW_PER_SCENE:-25}
+NEW_PER_SCENE=${NEW_PER_SCENE:-40}
 NEW_SEED=${NEW_SEED:-3000}
 EXPERT_EPISODES=${EXPERT_EPISODES:-20}
 EXPERT_MIN=${EXPERT_MIN:-18}
@@ -49,6 +49,8 @@ VARIANTS=${VARIANTS:-lora patch}   # lora: LoRA only; patch: + --also-train patc
 PRE_FLAGS=${PRE_FLAGS:---image-size 64 --patch-size 16 --resize-with-pad}
 TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0}
 STOP_AFTER=${STOP_AFTER:-}         # "collect" or "pretrain": stop after that part
+FLOOR=${FLOOR:-1}                  # 0: skip the expert / replay rows (a second instance)
+BASE_EVAL=${BASE_EVAL:-1}          # 0: skip the base's evaluation (a second instance)
 # Collect only these parts and stop (any of check spatial new ft other; for a second instance
 # beside a running one, to use the wall clock; the parts are separate folders):
 COLLECT_ONLY=${COLLECT_ONLY:-}
@@ -138,11 +140,14 @@ grep -h '"task_id"' "$PRE_DATA"/ep_*/episode.json | sort | uniq -c | tee "$OUT/p
 # 3. Pretraining (round 4's settings) and the base alone.
 stage pretrain pretrain --data "$PRE_DATA" --preset small $PRE_FLAGS --steps "$PRE_STEPS" --lr 5e-4 \
     --warmup 200 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
-evaluate eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES" 100
+[ "$BASE_EVAL" = 1 ] && evaluate eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES" 100
 [ "$STOP_AFTER" = pretrain ] && exit 0
 
 # 4. Fine-tunes on the 50 red-cube demonstrations (round 5's `merge` statistics), each on the 50
-# held-out seeds 100-149 and 20 of its own fine-tuning layouts.
+# held-out seeds 100-149 and 20 of its own fine-tuning layouts. To use the wall clock, a second
+# instance can run beside the first once the base is trained (pretrain/DONE), with disjoint VARIANTS:
+#   VARIANTS=lora experiments/learned_round6.sh &
+#   VARIANTS=patch FLOOR=0 BASE_EVAL=0 experiments/learned_round6.sh
 for v in $VARIANTS; do
   case $v in
     lora) extra=() ;;
@@ -157,6 +162,7 @@ for v in $VARIANTS; do
 done
 
 # 5. Expert and open-loop replay of demos 5000-5002 on the held-out seeds (physics only).
+[ "$FLOOR" = 1 ] || exit 0
 evaluate expert_piper "" "$EVAL_EPISODES" 100
 for src in 5000 5001 5002; do
   evaluate "replay_piper_$src" "" "$EVAL_EPISODES" 100 --replay-demo "$src"
