@@ -118,8 +118,8 @@ for v, label in (("lora", "LoRA"), ("patch", "LoRA + patch embedding")):
     own = load(os.path.join(r6, f"eval_{v}_own.jsonl"))
     h = load(os.path.join(r6, f"eval_{v}_held.jsonl"))
     ft = cpu(r6, f"ft_{v}")
-    if own is None and h is None and ft is None:
-        continue
+    if not os.path.exists(os.path.join(r6, f"ft_{v}", "DONE")):
+        continue  # not run, or a partial run (its CPU-s stay in cpu.tsv)
     rows.append((f"**round 6 base + {label}** (`r6/ft_{v}`)", cell(own), "-", cell(h), no_lift(h), yaw(h),
                  flow_tail(os.path.join(r6, f"ft_{v}")), minutes(pre6, ft) if pre6 and ft else "-"))
     summary[v] = {k: (None if x is None else [sum(r["success"] for r in x), len(x)])
