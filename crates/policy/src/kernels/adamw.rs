@@ -37,6 +37,27 @@ fn l2_and_norm_body(g: &mut [f32], v: &[f32], c: f32) -> (f64, f64) {
 
 simd_dispatch!(l2_and_norm_body, l2_and_norm_avx512, l2_and_norm_avx2, (g: &mut [f32], v: &[f32], c: f32) -> (f64, f64));
 
+/// `Σ g²` of one parameter in the lanes and order of [`l2_and_norm_body`], so that for a
+/// parameter without an L2 term (`c = 0`, where that pass leaves `g` as it is) both give the
+/// same bits, without needing `g` mutable.
+#[inline(always)]
+fn sq_norm_body(g: &[f32]) -> f64 {
+    let mut sq = [0.0f64; LANES];
+    let done = g.len() / LANES * LANES;
+    let (gh, gt) = g.split_at(done);
+    for g in gh.chunks_exact(LANES) {
+        for (&g, s) in g.iter().zip(&mut sq) {
+            *s += (g as f64) * (g as f64);
+        }
+    }
+    for (&g, s) in gt.iter().zip(&mut sq) {
+        *s += (g as f64) * (g as f64);
+    }
+    sq.iter().sum()
+}
+
+simd_dispatch!(sq_norm_body, sq_norm_avx512, sq_norm_avx2, (g: &[f32]) -> f64);
+
 /// Per-step constants of the AdamW update.
 pub(crate) struct UpdateConsts {
     pub(crate) clip: f32,
@@ -80,6 +101,19 @@ pub(crate) fn l2_and_norm(isa: Isa, g: &mut [f32], v: &[f32], c: f32) -> (f64, f
     }
 }
 
+/// Pass 1 over a parameter without an L2 term: `Σ g²`, bitwise the second value of
+/// [`l2_and_norm`] with `c = 0`.
+pub(crate) fn sq_norm(isa: Isa, g: &[f32]) -> f64 {
+    match isa {
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { sq_norm_avx512(g) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { sq_norm_avx2(g) },
+        Isa::Base => sq_norm_body(g),
+    }
+}
+
 /// Pass 2 over one parameter with the given instruction set: the AdamW update in place.
 pub(crate) fn adamw_update(
     isa: Isa,
@@ -96,5 +130,35 @@ pub(crate) fn adamw_update(
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { adamw_avx2(x, g, m, v, k) },
         Isa::Base => adamw_body(x, g, m, v, k),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels::simd::isa;
+
+    /// The read-only norm gives the bits of the L2 pass with `c = 0`, on every instruction set
+    /// this CPU has, for lengths around the lane width.
+    #[test]
+    fn sq_norm_matches_the_l2_pass_without_a_penalty() {
+        let mut isas = vec![Isa::Base];
+        if !matches!(isa(), Isa::Base) {
+            isas.push(isa());
+        }
+        for n in [0, 1, 15, 16, 17, 100, 1000] {
+            let g: Vec<f32> = (0..n)
+                .map(|i| {
+                    ((i * 37 % 101) as f32 - 50.0) * 1e-3 * if i % 3 == 0 { -1.0 } else { 1.0 }
+                })
+                .collect();
+            let v: Vec<f32> = (0..n).map(|i| (i as f32).sin()).collect();
+            for &k in &isas {
+                let mut g2 = g.clone();
+                let (l2, sq) = l2_and_norm(k, &mut g2, &v, 0.0);
+                assert_eq!(l2, 0.0);
+                assert_eq!(sq_norm(k, &g).to_bits(), sq.to_bits(), "n = {n}");
+            }
+        }
     }
 }

@@ -13,7 +13,8 @@
 //! arithmetic as a per-tensor update. On a GPU device this costs one download of the gradients and
 //! values and one upload of the new values per step.
 
-use crate::kernels::adamw::{UpdateConsts, adamw_update, l2_and_norm};
+use crate::kernels::adamw::{UpdateConsts, adamw_update, l2_and_norm, sq_norm};
+use crate::kernels::flex_io::HostView;
 use crate::kernels::simd::isa;
 use crate::util::model_io::{MapAction, ParamFn, PathMapper};
 use burn::module::{Module, ModuleVisitor, Param};
@@ -211,25 +212,16 @@ impl ParamFn for WriteBack {
     }
 }
 
-/// Host copy of a flattened tensor as `f32` data that [`f32s`] can borrow mutably: one copy
-/// out of the backend (a tensor still shared with the module or the gradients) and none more,
-/// unless its bytes cannot be viewed as `f32` (then one copy into a fresh `Vec<f32>`).
-fn host(t: &Tensor<1>) -> TensorData {
-    let mut data = t.clone().into_data().convert::<f32>();
-    if data.as_mut_slice::<f32>().is_err() {
-        // Converted to f32 first, so only a failed storage read can fail, as in `host_vec`.
-        let n = data.num_elements();
-        let v = data.try_to_vec::<f32>().unwrap_or_else(|_| vec![0.0; n]);
-        data = TensorData::new(v, [n]);
-    }
-    data
-}
-
-/// The elements of data made by [`host`] (which guarantees an `f32` view: an invariant, not
-/// user input).
-fn f32s(d: &mut TensorData) -> &mut [f32] {
-    d.as_mut_slice::<f32>()
-        .expect("optim::host returns data with an f32 view")
+/// One trainable parameter during a step.
+struct ParamWork {
+    /// Its gradient (a view: no copy on the CPU backend).
+    grad: HostView,
+    /// The gradient plus the L2 term, for a penalised parameter.
+    grad_l2: Option<Vec<f32>>,
+    /// Its value, updated in place.
+    value: Vec<f32>,
+    /// L2 coefficient `2λ` (0 when not penalised).
+    c: f32,
 }
 
 /// Splits `v` into consecutive mutable pieces of the given lengths.
@@ -311,25 +303,42 @@ impl AdamW {
         let layout: Vec<(String, usize)> =
             g.iter().map(|(p, t)| (p.clone(), t.dims()[0])).collect();
         let lens: Vec<usize> = layout.iter().map(|(_, n)| *n).collect();
-        // Per parameter: gradient, value and L2 coefficient 2λ (0 when not penalised).
+        // Per parameter: a view of its gradient (borrowed from the backend's storage on the CPU
+        // backend), a copy of its value (updated in place below and handed back to the module)
+        // and its L2 coefficient 2λ (0 when not penalised). A penalised parameter's gradient is
+        // copied too, because the L2 pass adds `2λθ` to it.
         let penalty = l2.filter(|p| p.weight != 0.0);
-        let mut params: Vec<(TensorData, TensorData, f32)> = layout
+        let mut params: Vec<ParamWork> = layout
             .par_iter()
             .map(|(p, _)| {
                 let c = match penalty {
                     Some(l2) if (l2.select)(p) => 2.0 * l2.weight,
                     _ => 0.0,
                 };
-                (host(&g[p]), host(&vals[p]), c)
+                ParamWork {
+                    grad: HostView::of(&g[p]),
+                    grad_l2: None,
+                    value: HostView::of(&vals[p]).as_slice().to_vec(),
+                    c,
+                }
             })
             .collect();
-        drop((g, vals));
+        drop(vals);
         let isa = isa();
         // Pass 1: L2 gradient, its value (λ Σ θ² = ½ Σ (2λθ) θ) and the squared global norm,
         // per parameter in f64, summed in path order.
         let parts: Vec<(f64, f64)> = params
             .par_iter_mut()
-            .map(|(g, v, c)| l2_and_norm(isa, f32s(g), f32s(v), *c))
+            .map(|w| {
+                if w.c == 0.0 {
+                    (0.0, sq_norm(isa, w.grad.as_slice()))
+                } else {
+                    let mut gl = w.grad.as_slice().to_vec();
+                    let r = l2_and_norm(isa, &mut gl, &w.value, w.c);
+                    w.grad_l2 = Some(gl);
+                    r
+                }
+            })
             .collect();
         let l2_value = (0.5 * parts.iter().map(|p| p.0).sum::<f64>()) as f32;
         let norm = parts.iter().map(|p| p.1).sum::<f64>().sqrt() as f32;
@@ -357,11 +366,18 @@ impl AdamW {
             .par_iter_mut()
             .zip(split_mut(&mut mo, &lens))
             .zip(split_mut(&mut vo, &lens))
-            .for_each(|(((g, x, _), m), v)| adamw_update(isa, f32s(x), f32s(g), m, v, &k));
+            .for_each(|((w, m), v)| {
+                let g = w.grad_l2.as_deref().unwrap_or_else(|| w.grad.as_slice());
+                adamw_update(isa, &mut w.value, g, m, v, &k)
+            });
+        drop(g);
         let pieces: BTreeMap<String, Tensor<1>> = layout
             .iter()
             .zip(params)
-            .map(|((p, _), (_, x, _))| (p.clone(), Tensor::from_data(x, &device)))
+            .map(|((p, n), w)| {
+                let data = TensorData::new(w.value, [*n]);
+                (p.clone(), Tensor::from_data(data, &device))
+            })
             .collect();
         self.flat = Some(FlatMoments {
             layout,
