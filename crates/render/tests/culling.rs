@@ -4,21 +4,8 @@
 
 mod common;
 
-use common::{env, renderer, scene_path};
-use phaselora_gym::{Env, Info, InfoValue};
-use phaselora_sim::TabletopEnv;
-
-fn imported(suite: &str) -> TabletopEnv {
-    let dir = scene_path("libero").join(suite);
-    let path = phaselora_sim::scene::numbered_scene_file(&dir, 0)
-        .unwrap()
-        .unwrap();
-    let mut env = TabletopEnv::from_file(path).unwrap();
-    let mut o = Info::new();
-    o.insert("init_state".into(), InfoValue::Int(0));
-    env.reset(Some(0), Some(&o)).unwrap();
-    env
-}
+use common::{env, imported, renderer};
+use phaselora_gym::Env;
 
 #[test]
 fn culling_changes_no_pixel() {

@@ -4,22 +4,8 @@
 
 mod common;
 
-use common::{renderer, scene_path};
-use phaselora_gym::{Env, Info, InfoValue};
+use common::{imported, renderer};
 use phaselora_render::DEFAULT_LOD_PIXELS;
-use phaselora_sim::TabletopEnv;
-
-fn imported(suite: &str) -> TabletopEnv {
-    let dir = scene_path("libero").join(suite);
-    let path = phaselora_sim::scene::numbered_scene_file(&dir, 0)
-        .unwrap()
-        .unwrap();
-    let mut env = TabletopEnv::from_file(path).unwrap();
-    let mut o = Info::new();
-    o.insert("init_state".into(), InfoValue::Int(0));
-    env.reset(Some(0), Some(&o)).unwrap();
-    env
-}
 
 #[test]
 fn default_level_of_detail_changes_few_pixels() {

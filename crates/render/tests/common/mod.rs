@@ -90,3 +90,17 @@ pub fn top_of(env: &TabletopEnv, object: &str, height: f32) -> [f32; 3] {
     let p = world.bodies()[o.body].position().translation;
     [p.x, p.y, p.z + height]
 }
+
+/// Task 0 of an imported LIBERO suite (`scenes/libero/<suite>/00_*.toml`), reset to its fixed
+/// initial state 0.
+pub fn imported(suite: &str) -> TabletopEnv {
+    let dir = scene_path("libero").join(suite);
+    let path = phaselora_sim::scene::numbered_scene_file(&dir, 0)
+        .unwrap()
+        .unwrap();
+    let mut env = TabletopEnv::from_file(path).unwrap();
+    let mut o = phaselora_gym::Info::new();
+    o.insert("init_state".into(), phaselora_gym::InfoValue::Int(0));
+    env.reset(Some(0), Some(&o)).unwrap();
+    env
+}
