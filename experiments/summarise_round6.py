@@ -10,34 +10,13 @@ writes R6_DIR/summary.json. The expert and replay rows are R6_DIR's files when t
 else round 3's (measured before issue 9's simulator changes)."""
 import json, math, os, sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
+from learned_tables import cell, load, wilson  # noqa: E402
+
 r6 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r6"
 r5 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r5"
 r4 = sys.argv[3] if len(sys.argv) > 3 else "runs/learned/r4_lto"
 r3 = sys.argv[4] if len(sys.argv) > 4 else "runs/learned/r3"
-
-
-def load(path):
-    if not os.path.exists(path):
-        return None
-    return [json.loads(l) for l in open(path) if l.startswith("{")]
-
-
-def wilson(k, n, z=1.96):
-    if n == 0:
-        return (0.0, 0.0)
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
-
-
-def cell(rows):
-    if rows is None:
-        return "-"
-    k, n = sum(r["success"] for r in rows), len(rows)
-    lo, hi = wilson(k, n)
-    return f"{k}/{n} ({100 * k / n:.0f} %, {100 * lo:.0f}-{100 * hi:.0f})"
 
 
 def no_lift(rows):
