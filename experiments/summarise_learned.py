@@ -30,7 +30,7 @@ FALLBACK = {"r3_olddata": "r3"}
 
 # Evaluation-time ablations of a final checkpoint: (task -> (SUBDIR, file), label, fine-tune steps).
 EVAL_ABLATIONS = [
-    (lambda t: ("", f"eval_noise0_{adapter}_{t}.jsonl"), "round 1 + `rollout --noise-scale 0`", 600),
+    (lambda t: ("", f"eval_noise0_{adapter}_{t}.jsonl"), "round 1 + `rollout --noise-scale 0` (INVALID: the switch had no effect before 2026-12-22; episode for episode the noise-scale-1 run)", 600),
     (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 clean + `rollout --temporal-ensemble 0.1`", 600),
     (lambda t: ("dart", f"eval_te0.1_{adapter}_{t}.jsonl"), "round 2 DART + `rollout --temporal-ensemble 0.1`", 600),
     (lambda t: ("clean", f"eval_te0.1_{adapter}_{t}_long.jsonl"), "round 2 clean, fine-tune 1500 steps, + `--temporal-ensemble 0.1`", 1500),

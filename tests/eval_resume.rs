@@ -1,24 +1,61 @@
 //! The `eval` binary resumes: a rerun with the same output folder skips finished episodes,
-//! drops a torn last line (a killed run) and runs only what is missing.
+//! drops a torn last line (a killed run) and runs only what is missing; episodes in flight on
+//! several sub-envs give the records of the one-at-a-time run.
 
 use std::io::Write;
 use std::process::Command;
 
 fn eval(out: &std::path::Path, trials: &str) {
+    eval_with(out, "libero_object", "0", trials, "1");
+}
+
+fn eval_with(out: &std::path::Path, suite: &str, tasks: &str, trials: &str, envs: &str) {
     let st = Command::new(env!("CARGO_BIN_EXE_eval"))
         .args([
             "--suite",
-            "libero_object",
+            suite,
             "--tasks",
-            "0",
+            tasks,
             "--trials-per-task",
             trials,
         ])
+        .args(["--envs", envs])
         .arg("--out")
         .arg(out)
         .status()
         .expect("eval runs");
     assert!(st.success());
+}
+
+/// Episode records keyed by (task, init state, seed), without the wall-clock field.
+fn records(out: &std::path::Path) -> Vec<(String, serde_json::Value)> {
+    let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap();
+    let mut v: Vec<(String, serde_json::Value)> = text
+        .lines()
+        .map(|l| {
+            let mut r: serde_json::Value = serde_json::from_str(l).unwrap();
+            r.as_object_mut().unwrap().remove("seconds");
+            let key = format!("{} {} {}", r["task"], r["init_state"], r["seed"]);
+            (key, r)
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn episodes_on_parallel_sub_envs_match_the_serial_run() {
+    // Two tasks x two init states on three sub-envs (a sub-env switches task mid-run) against
+    // one sub-env: the same records, field for field.
+    let base = std::env::temp_dir().join(format!("eval_parallel_{}", std::process::id()));
+    let (serial, parallel) = (base.join("serial"), base.join("parallel"));
+    let _ = std::fs::remove_dir_all(&base);
+    eval_with(&serial, "libero_spatial", "1,3", "2", "1");
+    eval_with(&parallel, "libero_spatial", "1,3", "2", "3");
+    let (a, b) = (records(&serial), records(&parallel));
+    assert_eq!(a.len(), 4);
+    assert_eq!(a, b);
+    let _ = std::fs::remove_dir_all(&base);
 }
 
 #[test]

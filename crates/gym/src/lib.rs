@@ -25,4 +25,4 @@ pub mod wrappers;
 pub use env::{Env, Step};
 pub use info::{Info, InfoValue};
 pub use space::{BoxSpace, Space, SpaceError};
-pub use vec_env::{AutoresetMode, VecEnv, VecEnvError, VecStep};
+pub use vec_env::{AutoresetMode, VecEnv, VecEnvError, VecMaskedResult, VecStep};

@@ -1,6 +1,6 @@
 //! A vector of environments stepped in parallel with Gymnasium's autoreset semantics.
 
-use crate::{Env, Info, Space};
+use crate::{Env, Info, Space, Step};
 use rayon::prelude::*;
 
 /// How a [`VecEnv`] restarts sub-environments whose episode ended (Gymnasium 1.x
@@ -37,6 +37,14 @@ pub enum VecEnvError<E: std::error::Error + 'static> {
         /// Number of actions given.
         got: usize,
     },
+    /// A sub-env index past the end.
+    #[error("no sub-environment {index} (the vector has {len})")]
+    Index {
+        /// Requested index.
+        index: usize,
+        /// Number of sub-envs.
+        len: usize,
+    },
     /// The thread pool could not be built.
     #[error("could not build a thread pool of {threads} threads: {message}")]
     ThreadPool {
@@ -68,6 +76,10 @@ pub struct VecStep<O> {
 /// What [`VecEnv::reset`] returns: one observation and one info per sub-env.
 pub type VecResetResult<E> =
     Result<(Vec<<E as Env>::Obs>, Vec<Info>), VecEnvError<<E as Env>::Error>>;
+
+/// What [`VecEnv::step_masked`] returns: a step for each sub-env that was given an action.
+pub type VecMaskedResult<E> =
+    Result<Vec<Option<Step<<E as Env>::Obs>>>, VecEnvError<<E as Env>::Error>>;
 
 /// N environments stepped in parallel on a private rayon pool.
 ///
@@ -123,6 +135,62 @@ where
     pub fn envs(&self) -> &[E] {
         &self.envs
     }
+    /// The sub-environments, mutable: for callers that schedule episodes themselves with
+    /// [`VecEnv::reset_at`] and [`VecEnv::step_masked`] (an evaluation that gives each sub-env
+    /// its own task and initial state, for instance).
+    pub fn envs_mut(&mut self) -> &mut [E] {
+        &mut self.envs
+    }
+
+    /// Resets sub-env `index` alone with its own seed and options (no autoreset bookkeeping:
+    /// meant for [`VecEnv::step_masked`]).
+    pub fn reset_at(
+        &mut self,
+        index: usize,
+        seed: Option<u64>,
+        options: Option<&Info>,
+    ) -> Result<(E::Obs, Info), VecEnvError<E::Error>> {
+        let n = self.envs.len();
+        let env = self
+            .envs
+            .get_mut(index)
+            .ok_or(VecEnvError::Index { index, len: n })?;
+        let out = env
+            .reset(seed, options)
+            .map_err(|source| VecEnvError::Env { index, source })?;
+        self.needs_reset[index] = false;
+        Ok(out)
+    }
+
+    /// Steps, in parallel, only the sub-envs given `Some(action)`; the others are left as they
+    /// are and get `None`. No autoreset: the caller resets an ended sub-env with
+    /// [`VecEnv::reset_at`] before stepping it again. Results are in index order, bitwise the
+    /// same for every thread count.
+    pub fn step_masked(&mut self, actions: &[Option<Vec<f32>>]) -> VecMaskedResult<E> {
+        if actions.len() != self.envs.len() {
+            return Err(VecEnvError::ActionCount {
+                expected: self.envs.len(),
+                got: actions.len(),
+            });
+        }
+        type One<E> = Option<Result<Step<<E as Env>::Obs>, <E as Env>::Error>>;
+        let results: Vec<One<E>> = self.pool.install(|| {
+            self.envs
+                .par_iter_mut()
+                .zip(actions.par_iter())
+                .map(|(env, a)| a.as_ref().map(|a| env.step(a)))
+                .collect()
+        });
+        results
+            .into_iter()
+            .enumerate()
+            .map(|(index, r)| {
+                r.transpose()
+                    .map_err(|source| VecEnvError::Env { index, source })
+            })
+            .collect()
+    }
+
     /// Action space of sub-env 0 (all sub-envs are expected to share it).
     pub fn single_action_space(&self) -> Option<&Space> {
         self.envs.first().map(|e| e.action_space())

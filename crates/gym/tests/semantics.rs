@@ -181,3 +181,55 @@ fn vec_env_rejects_wrong_action_count_and_names_failing_env() {
         other => panic!("expected env 1 to fail, got {:?}", other.map(|s| s.obs)),
     }
 }
+
+#[test]
+fn masked_steps_touch_only_the_given_envs_and_match_single_envs() {
+    // Sub-env i, reset with seed 10 + i and stepped only on the steps where it gets an action,
+    // must follow exactly the trajectory of a lone env driven the same way, for any thread count.
+    let schedule = |i: usize, t: usize| !(t + i).is_multiple_of(3);
+    let run = |threads: usize| {
+        let mut v = VecEnv::new(vec![Walk::new(); 3], threads, AutoresetMode::NextStep).unwrap();
+        for i in 0..3 {
+            v.reset_at(i, Some(10 + i as u64), None).unwrap();
+        }
+        let mut obs = vec![Vec::new(); 3];
+        for t in 0..12 {
+            let actions: Vec<Option<Vec<f32>>> = (0..3)
+                .map(|i| schedule(i, t).then(|| vec![0.1 * i as f32 - 0.05]))
+                .collect();
+            let steps = v.step_masked(&actions).unwrap();
+            for (i, s) in steps.into_iter().enumerate() {
+                assert_eq!(s.is_some(), schedule(i, t), "env {i} step {t}");
+                if let Some(s) = s {
+                    obs[i].push(s.obs.to_bits());
+                }
+            }
+        }
+        obs
+    };
+    let one = run(1);
+    assert_eq!(one, run(3), "thread count changed a trajectory");
+    for (i, got) in one.iter().enumerate() {
+        let mut e = Walk::new();
+        e.reset(Some(10 + i as u64), None).unwrap();
+        let want: Vec<u64> = (0..12)
+            .filter(|&t| schedule(i, t))
+            .map(|_| e.step(&[0.1 * i as f32 - 0.05]).unwrap().obs.to_bits())
+            .collect();
+        assert_eq!(got, &want, "env {i}");
+    }
+    let mut v = VecEnv::new(vec![Walk::new(); 2], 1, AutoresetMode::NextStep).unwrap();
+    assert!(matches!(
+        v.reset_at(2, None, None),
+        Err(phaselora_gym::VecEnvError::Index { index: 2, len: 2 })
+    ));
+    assert!(matches!(
+        v.step_masked(&[None]),
+        Err(phaselora_gym::VecEnvError::ActionCount { .. })
+    ));
+    v.reset_at(0, Some(0), None).unwrap();
+    match v.step_masked(&[None, Some(vec![f32::NAN])]) {
+        Err(phaselora_gym::VecEnvError::Env { index: 1, .. }) => {}
+        other => panic!("expected env 1 to fail, got {:?}", other.is_ok()),
+    }
+}

@@ -58,9 +58,9 @@ pub struct Policy {
     host_router: Option<crate::inference::host_router::HostRouter>,
     /// Eval-time random descriptors (the public code's `--randomize-router-pe`): a trained model
     /// served with `P̂, Ê ~ U(0, 1)` per chunk instead of its router; reseeded by `reset`.
-    random_eval: Option<SeededRng>,
-    rng: SeededRng,
-    device: Device,
+    pub(crate) random_eval: Option<SeededRng>,
+    pub(crate) rng: SeededRng,
+    pub(crate) device: Device,
 }
 
 /// Where the descriptors of a policy's chunks come from, to label results with the variant of
@@ -275,8 +275,7 @@ impl Policy {
                 None => (None, None, None),
             },
         };
-        let noise =
-            crate::model::flow::noise(&mut self.rng, [1, self.cfg.horizon, 7], &self.device);
+        let noise = self.chunk_noise_with(None);
         let x = merged.as_ref().unwrap_or(&self.model).sample(
             &cache,
             noise,
@@ -284,6 +283,35 @@ impl Policy {
             &mut ctx,
         );
         let v = crate::util::model_io::host_vec(x);
+        let (normalised, actions) = self.split_chunk(&v);
+        Ok((
+            ActionChunk {
+                actions,
+                p_hat,
+                e_hat,
+            },
+            normalised,
+        ))
+    }
+
+    /// The initial flow noise of one chunk, `[1, H, 7]`, from `rng` (the policy's own generator
+    /// when `None`), scaled by [`Self::noise_scale`]. The draw is made at every scale, so the
+    /// generator advances the same way whatever the scale.
+    pub(crate) fn chunk_noise_with(
+        &mut self,
+        rng: Option<&mut SeededRng>,
+    ) -> burn::tensor::Tensor<3> {
+        let shape = [1, self.cfg.horizon, 7];
+        let noise = crate::model::flow::noise(rng.unwrap_or(&mut self.rng), shape, &self.device);
+        if self.noise_scale == 1.0 {
+            noise
+        } else {
+            noise.mul_scalar(self.noise_scale)
+        }
+    }
+
+    /// Host rows `[H][7]` of a sampled chunk: its normalised actions and the unnormalised ones.
+    pub(crate) fn split_chunk(&self, v: &[f32]) -> (Vec<[f32; 7]>, Vec<[f32; 7]>) {
         let normalised: Vec<[f32; 7]> = v
             .chunks_exact(7)
             .map(|c| {
@@ -300,14 +328,7 @@ impl Policy {
                 a
             })
             .collect();
-        Ok((
-            ActionChunk {
-                actions,
-                p_hat,
-                e_hat,
-            },
-            normalised,
-        ))
+        (normalised, actions)
     }
 
     /// `(P̂, Ê)` of one observation (methods with descriptors): the host router when the model
