@@ -87,3 +87,45 @@ fn a_rerun_skips_done_episodes_and_repairs_a_torn_line() {
     assert!(out.join("summary.md").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn seeded_layouts_reset_from_the_seed_and_do_not_mix_with_init_states() {
+    let out = std::env::temp_dir().join(format!("eval_layouts_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_eval"))
+            .args([
+                "--suite",
+                "libero_90",
+                "--tasks",
+                "0",
+                "--trials-per-task",
+                "2",
+            ])
+            .args(["--seeds", "7"])
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("eval runs")
+    };
+    assert!(run(&["--seeded-layouts"]).status.success());
+    let recs = records(&out);
+    let seeds: Vec<u64> = recs
+        .iter()
+        .map(|(_, r)| r["reset_seed"].as_u64().unwrap())
+        .collect();
+    assert_eq!(seeds, [7, 8]);
+    assert!(recs.iter().all(|(_, r)| r["layout"] == "seeded"));
+    let first_positions = |r: &serde_json::Value| r["diagnostics"]["closest_approach"].clone();
+    assert_ne!(
+        first_positions(&recs[0].1),
+        first_positions(&recs[1].1),
+        "two seeds, two layouts"
+    );
+    let mixed = run(&[]);
+    assert!(!mixed.status.success());
+    let err = String::from_utf8_lossy(&mixed.stderr);
+    assert!(err.contains("use another --out"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -56,6 +56,19 @@ pub(crate) struct Setup<'a> {
     pub renderers: Option<Renderers>,
     /// Print the expert's state every step (needs `envs == 1`).
     pub trace: bool,
+    /// Reset with seed `seed + init_state` and no fixed initial state (the BDDL regions sampled
+    /// with that seed) instead of the shipped initial state `init_state`.
+    pub seeded_layouts: bool,
+}
+
+/// The seed an episode's reset uses: its own seed for a fixed initial state, `seed + j` for
+/// seeded layout `j`.
+pub(crate) fn reset_seed(job: &Job, seeded_layouts: bool) -> u64 {
+    if seeded_layouts {
+        job.seed.wrapping_add(job.init_state as u64)
+    } else {
+        job.seed
+    }
 }
 
 /// An episode in flight on one sub-env.
@@ -112,7 +125,8 @@ pub(crate) fn run(
             }
             let mut opts = Info::new();
             opts.insert("init_state".into(), InfoValue::Int(job.init_state as i64));
-            let (obs, _) = vec.reset_at(i, Some(job.seed), Some(&opts))?;
+            let opts = (!setup.seeded_layouts).then_some(&opts);
+            let (obs, _) = vec.reset_at(i, Some(reset_seed(&job, setup.seeded_layouts)), opts)?;
             let scene = vec.envs()[i].scene().spec.clone();
             running[i] = Some(Running {
                 job,

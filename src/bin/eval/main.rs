@@ -73,6 +73,13 @@ struct Args {
     /// Worker threads of the VecEnv (0 = one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Seeded layouts instead of the shipped initial states: episode `j` of a task (j <
+    /// `--trials-per-task`) resets with seed `seed + j` and no fixed state, so the objects are
+    /// placed by sampling the task's BDDL regions (issue 10's LIBERO-90 protocol: 20 seeded
+    /// layouts per task). Records carry `"layout": "seeded"` and the reset seed; an output
+    /// folder holds one kind of episode only.
+    #[arg(long)]
+    seeded_layouts: bool,
 }
 
 fn main() -> Result<()> {
@@ -106,6 +113,25 @@ fn main() -> Result<()> {
         .count();
     let tasks: Vec<usize> = args.tasks.clone().unwrap_or_else(|| (0..n_tasks).collect());
     let mut log = EpisodeLog::open(&args.out)?;
+    let layout = if args.seeded_layouts {
+        "seeded"
+    } else {
+        "init_state"
+    };
+    if let Some(r) = log.records().iter().find(|r| {
+        r.get("layout")
+            .and_then(|v| v.as_str())
+            .unwrap_or("init_state")
+            != layout
+    }) {
+        bail!(
+            "{} holds episodes with layout {:?}, this run's is {layout:?}: use another --out",
+            args.out.display(),
+            r.get("layout")
+                .and_then(|v| v.as_str())
+                .unwrap_or("init_state")
+        );
+    }
     let done = log.done();
     let mut missing = BTreeMap::new();
     let total = tasks.len() * args.trials_per_task * args.seeds.len();
@@ -158,6 +184,7 @@ fn main() -> Result<()> {
         expert_noise: args.expert_noise,
         renderers,
         trace: args.trace,
+        seeded_layouts: args.seeded_layouts,
     };
     let mut ran = 0u32;
     let start = Instant::now();
@@ -168,7 +195,8 @@ fn main() -> Result<()> {
             "init_state": f.job.init_state, "seed": f.job.seed, "success": f.success,
             "steps": f.steps, "wait_steps": WAIT_STEPS, "step_limit": limit,
             "policy": args.policy, "expert_last": f.expert_last, "seconds": f.seconds,
-            "diagnostics": f.diagnostics,
+            "diagnostics": f.diagnostics, "layout": layout,
+            "reset_seed": episodes::reset_seed(&f.job, args.seeded_layouts),
         }))?;
         ran += 1;
         bar.inc(1);
