@@ -129,3 +129,42 @@ fn seeded_layouts_reset_from_the_seed_and_do_not_mix_with_init_states() {
     assert!(err.contains("use another --out"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn replay_of_init_state_zero_reproduces_the_experts_episode_there() {
+    // `--policy replay` replays the expert's demonstration from init state 0 blindly: on init
+    // state 0 itself it must be that very episode (same success, same step count), elsewhere
+    // it is open loop.
+    let base = std::env::temp_dir().join(format!("eval_replay_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let run = |policy: &str, out: &std::path::Path| {
+        let st = Command::new(env!("CARGO_BIN_EXE_eval"))
+            .args([
+                "--suite",
+                "libero_spatial",
+                "--tasks",
+                "1",
+                "--trials-per-task",
+                "2",
+            ])
+            .args(["--policy", policy])
+            .arg("--out")
+            .arg(out)
+            .status()
+            .expect("eval runs");
+        assert!(st.success());
+        records(out)
+    };
+    let expert = run("expert", &base.join("expert"));
+    let replay = run("replay", &base.join("replay"));
+    assert_eq!(expert[0].1["success"], replay[0].1["success"]);
+    assert_eq!(expert[0].1["steps"], replay[0].1["steps"]);
+    assert_eq!(expert[0].1["diagnostics"], replay[0].1["diagnostics"]);
+    assert!(
+        replay[1].1["replay_source"]
+            .as_str()
+            .unwrap()
+            .contains("init state 0")
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -14,6 +14,7 @@ use anyhow::{Context, Result};
 use phaselora::demo::{Renderers, policy_observation};
 use phaselora::diagnostics::EpisodeDiagnostics;
 use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS};
+use phaselora::replay::Replay;
 use phaselora_gym::{AutoresetMode, Info, InfoValue, VecEnv};
 use phaselora_policy::inference::batch::EpisodeStream;
 use phaselora_policy::inference::policy::Policy;
@@ -21,7 +22,7 @@ use phaselora_sim::expert::GoalExpert;
 use phaselora_sim::scene::SceneFile;
 use phaselora_sim::{Observation, TabletopEnv, World};
 use rayon::prelude::*;
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -56,6 +57,8 @@ pub(crate) struct Setup<'a> {
     pub renderers: Option<Renderers>,
     /// Print the expert's state every step (needs `envs == 1`).
     pub trace: bool,
+    /// Open-loop replay instead of the expert: the recorded actions of each task.
+    pub replays: Option<&'a BTreeMap<usize, Replay>>,
     /// Reset with seed `seed + init_state` and no fixed initial state (the BDDL regions sampled
     /// with that seed) instead of the shipped initial state `init_state`.
     pub seeded_layouts: bool,
@@ -172,6 +175,11 @@ pub(crate) fn run(
                 DUMMY_ACTION
             } else if let Some(a) = expert_actions[i] {
                 a
+            } else if let Some(replays) = setup.replays {
+                let replay = replays
+                    .get(&r.job.task)
+                    .context("no replay for this task")?;
+                replay.action(r.steps as usize)
             } else {
                 r.queue
                     .pop()
@@ -234,6 +242,7 @@ fn start_acting(r: &mut Running, setup: &Setup<'_>, policy: Option<&Policy>) -> 
         ..
     } = r.job;
     match policy {
+        None if setup.replays.is_some() => {}
         None => {
             r.expert = Some(
                 GoalExpert::for_scene(&r.scene)?
@@ -326,4 +335,37 @@ fn trace_line(r: &Running, world: &World, action: &[f32; 7]) {
             .map(|v| (v * 100.0).round() / 100.0)
             .collect::<Vec<_>>()
     );
+}
+
+/// The expert's demonstration of one task from a fixed initial state (LIBERO's wait steps, then
+/// the expert until the goal holds or `step_limit`), as an open-loop replay; the flag says
+/// whether the demonstration itself succeeded.
+pub(crate) fn record_demo(
+    path: &std::path::Path,
+    init_state: usize,
+    seed: u64,
+    step_limit: u32,
+) -> Result<(Replay, bool)> {
+    use phaselora_gym::Env;
+    let mut env =
+        TabletopEnv::from_file(path).with_context(|| format!("loading {}", path.display()))?;
+    let mut opts = Info::new();
+    opts.insert("init_state".into(), InfoValue::Int(init_state as i64));
+    env.reset(Some(seed), Some(&opts))?;
+    for _ in 0..WAIT_STEPS {
+        env.step(&DUMMY_ACTION)?;
+    }
+    let mut expert = GoalExpert::for_scene(&env.scene().spec)?;
+    let mut actions = Vec::new();
+    let mut success = false;
+    while actions.len() < step_limit as usize {
+        let a = expert.act(env.world().context("reset")?);
+        actions.push(a);
+        if env.step(&a)?.terminated {
+            success = true;
+            break;
+        }
+    }
+    let source = format!("expert demonstration from init state {init_state}, seed {seed}");
+    Ok((Replay { actions, source }, success))
 }

@@ -33,9 +33,14 @@ struct Args {
     /// Suite: libero_spatial, libero_object, libero_goal, libero_10, libero_90.
     #[arg(long)]
     suite: String,
-    /// `expert` (the goal-driven expert) or a checkpoint folder.
+    /// `expert` (the goal-driven expert), `replay` (open-loop replay: the expert's
+    /// demonstration of each task from init state `--replay-state`, applied blindly to every
+    /// episode of that task; the floor a closed-loop policy must reach) or a checkpoint folder.
     #[arg(long, default_value = "expert")]
     policy: String,
+    /// The initial state whose expert demonstration `--policy replay` replays.
+    #[arg(long, default_value_t = 0)]
+    replay_state: usize,
     /// Seeds, comma separated (each episode resets with this seed).
     #[arg(long, default_value = "0", value_delimiter = ',')]
     seeds: Vec<u64>,
@@ -95,7 +100,8 @@ fn main() -> Result<()> {
     if args.trace && args.envs > 1 {
         bail!("--trace prints one episode's steps: run it with --envs 1");
     }
-    let mut policy = if args.policy == "expert" {
+    let replaying = args.policy == "replay";
+    let mut policy = if args.policy == "expert" || replaying {
         None
     } else {
         let device = phaselora_policy::util::device::parse_device(&args.device)?;
@@ -171,6 +177,24 @@ fn main() -> Result<()> {
             }
         }
     }
+    let mut replays = BTreeMap::new();
+    if replaying {
+        for task in jobs
+            .iter()
+            .map(|j| j.task)
+            .collect::<std::collections::BTreeSet<_>>()
+        {
+            let path = scene_path(&args.scenes, &args.suite, task)?;
+            let (replay, ok) = episodes::record_demo(&path, args.replay_state, 0, limit)?;
+            if !ok {
+                eprintln!(
+                    "task {task}: the expert's demonstration from init state {} failed; replaying it anyway",
+                    args.replay_state
+                );
+            }
+            replays.insert(task, replay);
+        }
+    }
     let renderers = match &policy {
         Some(p) if !p.cfg.cameras.is_empty() => Some(renderer()?),
         _ => None,
@@ -185,6 +209,7 @@ fn main() -> Result<()> {
         renderers,
         trace: args.trace,
         seeded_layouts: args.seeded_layouts,
+        replays: replaying.then_some(&replays),
     };
     let mut ran = 0u32;
     let start = Instant::now();
@@ -197,6 +222,7 @@ fn main() -> Result<()> {
             "policy": args.policy, "expert_last": f.expert_last, "seconds": f.seconds,
             "diagnostics": f.diagnostics, "layout": layout,
             "reset_seed": episodes::reset_seed(&f.job, args.seeded_layouts),
+            "replay_source": replays.get(&f.job.task).map(|r| r.source.clone()),
         }))?;
         ran += 1;
         bar.inc(1);
