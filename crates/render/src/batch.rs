@@ -95,11 +95,20 @@ pub(crate) struct RenderState {
     /// box's edge faces) where its width projects to fewer pixels than this; 0 draws every
     /// triangle ([`Renderer::set_lod_pixels`](crate::Renderer::set_lod_pixels)).
     pub(crate) lod_pixels: f32,
+    /// Level of detail for compound objects (`proxy.rs`): a camera draws an object of at least
+    /// [`PROXY_MIN_PARTS`](crate::proxy::PROXY_MIN_PARTS) parts as its proxy where it spans
+    /// fewer pixels than this; 0 draws every part
+    /// ([`Renderer::set_proxy_pixels`](crate::Renderer::set_proxy_pixels)).
+    pub(crate) proxy_pixels: f32,
+    /// Proxies by [`proxy_key`](crate::proxy::proxy_key) (`None`: the parts have no hull).
+    proxies: HashMap<u64, Option<Arc<Mesh>>>,
     /// This batch's leaf meshes, world after world.
     shapes: Vec<ShapeRange>,
     /// The triangles each camera draws, camera after camera (the index buffer).
     camera_indices: Vec<u32>,
     clip: Vec<phaselora_sim::rapier3d::glamx::Vec4>,
+    /// What the last batch drew, camera by camera.
+    pub(crate) stats: Vec<crate::CameraStats>,
 }
 
 /// Default level of detail ([`Renderer::set_lod_pixels`](crate::Renderer::set_lod_pixels)):
@@ -107,6 +116,11 @@ pub(crate) struct RenderState {
 /// bowl's 1.4-2.6 mm walls and a ramekin's 5 mm ones seen from the agentview, 0.2-0.7 px at
 /// 1.1 m; the wrist camera keeps them within about 20 cm).
 pub const DEFAULT_LOD_PIXELS: f32 = 1.0;
+
+/// Default proxy threshold ([`Renderer::set_proxy_pixels`](crate::Renderer::set_proxy_pixels)):
+/// an object of many parts is drawn as its proxy (`proxy.rs`) by a camera it spans fewer
+/// pixels of than this.
+pub const DEFAULT_PROXY_PIXELS: f32 = 24.0;
 
 /// One pushed leaf mesh in the batch's vertex and triangle lists.
 struct ShapeRange {
@@ -119,6 +133,9 @@ struct ShapeRange {
     /// Bounding sphere, world space.
     centre: Vec3,
     radius: f32,
+    /// Bit `k` set: camera `k` of the world draws it (objects' parts and proxies are drawn by
+    /// some cameras only, `proxy.rs`).
+    cameras: u64,
 }
 
 struct CameraJob {
@@ -144,9 +161,12 @@ impl RenderState {
             floor: Arc::new(Mesh::default()),
             cull: true,
             lod_pixels: DEFAULT_LOD_PIXELS,
+            proxy_pixels: DEFAULT_PROXY_PIXELS,
+            proxies: HashMap::new(),
             shapes: Vec::new(),
             camera_indices: Vec::new(),
             clip: Vec::new(),
+            stats: Vec::new(),
         };
         let floor = Cuboid::new(Vec3::new(FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, 0.005));
         state.floor = state.mesh(&floor);
@@ -154,27 +174,25 @@ impl RenderState {
     }
 
     fn mesh(&mut self, shape: &dyn Shape) -> Arc<Mesh> {
-        let key = fingerprint(shape);
-        self.meshes
-            .entry(key)
-            .or_insert_with(|| Arc::new(tessellate(shape).unwrap_or_default()))
-            .clone()
+        cached_mesh(&mut self.meshes, shape).1
     }
 
-    /// Appends the world-space triangles of `shape` (compounds walked part by part).
-    fn push_shape(&mut self, shape: &dyn Shape, model: Mat4, color: [f32; 3]) {
+    /// Appends the world-space triangles of `shape` (compounds walked part by part), drawn by
+    /// the cameras of the mask `cameras`.
+    fn push_shape(&mut self, shape: &dyn Shape, model: Mat4, color: [f32; 3], cameras: u64) {
         if let Some(compound) = shape.as_compound() {
             for (pose, part) in compound.shapes() {
-                self.push_shape(part.as_ref(), model * pose.to_mat4(), color);
+                self.push_shape(part.as_ref(), model * pose.to_mat4(), color, cameras);
             }
             return;
         }
         let mesh = self.mesh(shape);
-        self.push_mesh(&mesh, model, color);
+        self.push_mesh(&mesh, model, color, cameras);
     }
 
-    /// Appends `mesh` moved by the rigid transform `model`, in `color`, and records it.
-    fn push_mesh(&mut self, mesh: &Mesh, model: Mat4, color: [f32; 3]) {
+    /// Appends `mesh` moved by the rigid transform `model`, in `color`, and records it as drawn
+    /// by the cameras of the mask `cameras`.
+    fn push_mesh(&mut self, mesh: &Mesh, model: Mat4, color: [f32; 3], cameras: u64) {
         let (v0, i0) = (self.vertices.len(), self.indices.len());
         push_mesh(&mut self.vertices, &mut self.indices, mesh, model, color);
         self.shapes.push(ShapeRange {
@@ -183,6 +201,7 @@ impl RenderState {
             detail: mesh.detail.map(|d| (i0 + d.first_index, d.width)),
             centre: model.transform_point3(mesh.centre),
             radius: mesh.radius,
+            cameras,
         });
     }
 
@@ -194,17 +213,14 @@ impl RenderState {
     /// culled too) without transforming their vertices.
     fn camera_triangles(
         &mut self,
-        view_proj: Mat4,
-        size: (u32, u32),
+        (view_proj, size): (Mat4, (u32, u32)),
+        camera: usize,
         shapes: Range<usize>,
         base: usize,
     ) {
-        // Pixels per metre across at unit depth (clip w is the depth in front of the camera,
-        // and the first two rows of a perspective view-projection scale the camera's x and y
-        // axes by the projection's focal factors).
         let rows = [0, 1, 2, 3].map(|i| view_proj.row(i));
-        let focal = (rows[0].truncate().length() * 0.5 * size.0 as f32)
-            .max(rows[1].truncate().length() * 0.5 * size.1 as f32);
+        let focal = crate::camera::focal_pixels(view_proj, size);
+        let bit = 1u64.checked_shl(camera as u32).unwrap_or(0);
         // Clip planes as world-space half-spaces `p . (x, 1) >= 0`, normalised: left, right,
         // bottom, top, near (wgpu's z >= 0), far.
         let planes = [
@@ -221,6 +237,9 @@ impl RenderState {
                 .resize(self.vertices.len() - base, Default::default());
         }
         for s in &self.shapes[shapes] {
+            if s.cameras != u64::MAX && s.cameras & bit == 0 {
+                continue;
+            }
             let c = s.centre.extend(1.0);
             let mut end = s.indices.end;
             if let Some((from, width)) = s.detail {
@@ -258,6 +277,7 @@ impl RenderState {
         self.indices.clear();
         self.camera_indices.clear();
         self.shapes.clear();
+        self.stats.clear();
         let mut uniforms: Vec<u8> = Vec::new();
         let mut cameras: Vec<CameraJob> = Vec::new();
         let mut layers: HashMap<(u32, u32), u32> = HashMap::new();
@@ -268,27 +288,60 @@ impl RenderState {
             // table first, the floor is last of all) so that the depth test rejects hidden
             // fragments before they are shaded.
             let shapes = world.visual_shapes();
-            for s in shapes.iter().rev() {
-                self.push_shape(s.shape, s.pose.to_mat4(), s.color);
+            let views = specs
+                .iter()
+                .map(|spec| CameraView::from_spec(spec, world))
+                .collect::<Result<Vec<_>, _>>()?;
+            let projections: Vec<(Mat4, (u32, u32))> = views
+                .iter()
+                .map(|v| (v.view_projection(), (v.width, v.height)))
+                .collect();
+            let meshes = &mut self.meshes;
+            let (group_of, groups) = crate::proxy::plan(
+                &shapes,
+                &projections,
+                self.proxy_pixels,
+                &mut |s| cached_mesh(meshes, s),
+                &mut self.proxies,
+            );
+            let mut proxy_pushed = vec![false; groups.len()];
+            let every_camera = 1u64
+                .checked_shl(specs.len() as u32)
+                .map_or(u64::MAX, |b| b - 1);
+            for (s, group) in shapes.iter().zip(&group_of).rev() {
+                let mut parts = u64::MAX;
+                if let Some(g) = *group {
+                    let grp = &groups[g];
+                    if !std::mem::replace(&mut proxy_pushed[g], true) {
+                        self.push_mesh(&grp.mesh.clone(), grp.model, grp.color, grp.proxy_cameras);
+                    }
+                    parts = every_camera & !grp.proxy_cameras;
+                }
+                if parts != 0 {
+                    self.push_shape(s.shape, s.pose.to_mat4(), s.color, parts);
+                }
             }
             let floor = Mat4::from_translation(Vec3::new(0.0, 0.0, -0.005));
             let floor_mesh = self.floor.clone();
-            self.push_mesh(&floor_mesh, floor, FLOOR_COLOR);
+            self.push_mesh(&floor_mesh, floor, FLOOR_COLOR, u64::MAX);
             let world_shapes = first_shape..self.shapes.len();
-            for spec in specs.iter() {
-                let view = CameraView::from_spec(spec, world)?;
+            for (k, (view, &projection)) in views.into_iter().zip(&projections).enumerate() {
                 let start = self.camera_indices.len() as u32;
-                self.camera_triangles(
-                    view.view_projection(),
-                    (view.width, view.height),
-                    world_shapes.clone(),
-                    first_vertex,
-                );
+                self.camera_triangles(projection, k, world_shapes.clone(), first_vertex);
                 let range = start..self.camera_indices.len() as u32;
+                self.stats.push(crate::CameraStats {
+                    world: w,
+                    camera: view.name.clone(),
+                    triangles: range.len() / 3,
+                    proxies: groups
+                        .iter()
+                        .filter(|g| g.proxy_cameras >> k & 1 == 1)
+                        .count(),
+                });
                 let size = (view.width, view.height);
                 let layer = layers.entry(size).or_insert(0);
                 let block = CameraUniform {
-                    view_proj: view.view_projection().to_cols_array_2d(),
+                    view_proj: projection.0.to_cols_array_2d(),
                 };
                 uniforms.resize(cameras.len() * gpu.uniform_stride as usize, 0);
                 uniforms.extend_from_slice(bytemuck::bytes_of(&block));
@@ -451,6 +504,16 @@ impl RenderState {
             }],
         })
     }
+}
+
+/// The fingerprint and drawn mesh of a leaf shape, tessellated on first use.
+fn cached_mesh(meshes: &mut HashMap<u64, Arc<Mesh>>, shape: &dyn Shape) -> (u64, Arc<Mesh>) {
+    let key = fingerprint(shape);
+    let mesh = meshes
+        .entry(key)
+        .or_insert_with(|| Arc::new(tessellate(shape).unwrap_or_default()))
+        .clone();
+    (key, mesh)
 }
 
 /// Appends `mesh` moved by the rigid transform `model`, in `color`.

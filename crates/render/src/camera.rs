@@ -14,6 +14,15 @@ pub const NEAR: f32 = 0.01;
 /// Far clipping plane (m).
 pub const FAR: f32 = 20.0;
 
+/// Pixels per metre across, at unit depth, of the camera with world-to-clip `view_proj` and
+/// image `size` (the larger of the two image axes): clip w is the depth in front of the camera,
+/// and the first two rows of a perspective view-projection scale the camera's x and y axes by
+/// the projection's focal factors. Something `d` wide at depth `z` spans `d * focal / z` pixels.
+pub(crate) fn focal_pixels(view_proj: Mat4, size: (u32, u32)) -> f32 {
+    (view_proj.row(0).truncate().length() * 0.5 * size.0 as f32)
+        .max(view_proj.row(1).truncate().length() * 0.5 * size.1 as f32)
+}
+
 /// A camera resolved against one world state: where it is and what it images.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraView {

@@ -25,16 +25,19 @@ pub mod error;
 mod gpu;
 mod mesh;
 mod png_file;
+mod proxy;
 mod renderer;
+mod stats;
 mod target;
 mod vec_env;
 
-pub use batch::{BACKGROUND, DEFAULT_LOD_PIXELS, FLOOR_COLOR};
+pub use batch::{BACKGROUND, DEFAULT_LOD_PIXELS, DEFAULT_PROXY_PIXELS, FLOOR_COLOR};
 pub use camera::CameraView;
 pub use error::{RenderError, SOFTWARE_DRIVER_PACKAGE};
 pub use gpu::{Gpu, GpuOptions};
 pub use png_file::{encode_png, write_png};
 pub use renderer::{CameraImages, Renderer};
+pub use stats::CameraStats;
 pub use vec_env::{HasWorld, RenderedVecEnv, RenderedVecEnvError};
 /// Re-export of the graphics API (for [`GpuOptions`]' backends).
 pub use wgpu;

@@ -49,7 +49,7 @@ pub(crate) struct Detail {
 impl Mesh {
     /// Indexes a triangle list, merging vertices with equal position and normal (a box face's
     /// corners, a sphere's rings), so that the rasteriser shades each once.
-    fn from_triangles(tris: Vec<Vertex>) -> Self {
+    pub(crate) fn from_triangles(tris: Vec<Vertex>) -> Self {
         let mut index_of = std::collections::HashMap::new();
         let mut mesh = Self::default();
         for v in tris {
@@ -230,7 +230,7 @@ fn drawn_hull(p: &ConvexPolyhedron) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 /// Unindexes a mesh with one normal per triangle, pointing away from the vertex centroid
 /// (every leaf shape but a trimesh is convex), triangles wound counter-clockwise seen from
 /// outside so that back faces can be culled.
-fn flat((points, indices): (Vec<Vec3>, Vec<[u32; 3]>)) -> Vec<Vertex> {
+pub(crate) fn flat((points, indices): (Vec<Vec3>, Vec<[u32; 3]>)) -> Vec<Vertex> {
     let centroid = points.iter().copied().sum::<Vec3>() / points.len().max(1) as f32;
     let mut out = Vec::with_capacity(indices.len() * 3);
     for t in indices {

@@ -74,6 +74,27 @@ impl Renderer {
         }
     }
 
+    /// Sets the level of detail for compound objects for every clone of this handle: each
+    /// camera draws an object made of at least four colliders of one body in one colour (a
+    /// LIBERO bowl's 40 boxes, a ramekin's 25) as one proxy, its convex hull, open where the
+    /// object is hollow and with its inside drawn (`proxy.rs`), where the object's bounding
+    /// sphere spans fewer than `pixels` pixels of that camera's image
+    /// ([`DEFAULT_PROXY_PIXELS`](crate::DEFAULT_PROXY_PIXELS) unless set); 0 draws every part.
+    pub fn set_proxy_pixels(&self, pixels: f32) {
+        if let Ok(mut state) = self.shared.state.lock() {
+            state.proxy_pixels = pixels.max(0.0);
+        }
+    }
+
+    /// Per camera of the last render of any clone: triangles drawn and objects drawn as proxies.
+    pub fn last_stats(&self) -> Vec<crate::CameraStats> {
+        self.shared
+            .state
+            .lock()
+            .map(|s| s.stats.clone())
+            .unwrap_or_default()
+    }
+
     /// Renders `cameras` of one world (one queue submission).
     pub fn render_cameras(
         &self,

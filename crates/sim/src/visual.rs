@@ -30,4 +30,9 @@ pub struct VisualShape<'a> {
     pub color: [f32; 3],
     /// Stable index of the collider (order of creation), for caching meshes.
     pub id: u32,
+    /// Index of the rigid body the collider is attached to, if any: the colliders of one body
+    /// make up one object (a renderer may draw a small one as a single proxy).
+    pub body: Option<u32>,
+    /// Pose of the shape's frame in that body's frame (identity without a body).
+    pub local: Pose,
 }

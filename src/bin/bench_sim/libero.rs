@@ -152,6 +152,9 @@ pub(crate) fn bench(args: &Args) -> Result<()> {
         if let Some(px) = args.lod_pixels {
             r.set_lod_pixels(px);
         }
+        if let Some(px) = args.proxy_pixels {
+            r.set_proxy_pixels(px);
+        }
         eprintln!("adapter: {}", r.gpu().adapter_description());
         Some(r)
     };

@@ -49,6 +49,10 @@ struct Args {
     /// every triangle; default: the renderer's).
     #[arg(long)]
     lod_pixels: Option<f32>,
+    /// With `--libero`: the renderer's proxy threshold for objects of many parts
+    /// (`Renderer::set_proxy_pixels`; 0 draws every part; default: the renderer's).
+    #[arg(long)]
+    proxy_pixels: Option<f32>,
     /// Instead: episodes per minute of the goal-driven expert on LIBERO-Spatial (LIBERO's
     /// protocol, one env, no cameras; `expert.rs`), median over `--runs`.
     #[arg(long)]

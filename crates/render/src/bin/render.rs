@@ -84,6 +84,10 @@ struct Args {
     /// pixels than this (`Renderer::set_lod_pixels`; 0 draws every triangle).
     #[arg(long)]
     lod_pixels: Option<f32>,
+    /// Level of detail for objects of many parts: draw one as its proxy (its open hull) where
+    /// it spans fewer pixels than this (`Renderer::set_proxy_pixels`; 0 draws every part).
+    #[arg(long)]
+    proxy_pixels: Option<f32>,
 }
 
 fn main() {
@@ -130,6 +134,9 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let renderer = Renderer::new(&GpuOptions::default())?;
     if let Some(px) = args.lod_pixels {
         renderer.set_lod_pixels(px);
+    }
+    if let Some(px) = args.proxy_pixels {
+        renderer.set_proxy_pixels(px);
     }
     let world = env.world().ok_or("the env has no world after reset")?;
     let declared = &env.scene().spec.cameras;

@@ -92,6 +92,8 @@ impl World {
                 pose: *c.position(),
                 color: collider_color(c),
                 id: h.into_raw_parts().0,
+                body: c.parent().map(|b| b.into_raw_parts().0),
+                local: c.position_wrt_parent().copied().unwrap_or_default(),
             })
             .collect()
     }
