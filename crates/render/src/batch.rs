@@ -118,9 +118,12 @@ pub(crate) struct RenderState {
 pub const DEFAULT_LOD_PIXELS: f32 = 1.0;
 
 /// Default proxy threshold ([`Renderer::set_proxy_pixels`](crate::Renderer::set_proxy_pixels)):
-/// an object of many parts is drawn as its proxy (`proxy.rs`) by a camera it spans fewer
-/// pixels of than this.
-pub const DEFAULT_PROXY_PIXELS: f32 = 24.0;
+/// 0, off. At 24 px (an object of many parts drawn as its proxy, `proxy.rs`, by a camera it
+/// spans fewer pixels of) the agentview draws LIBERO's bowls as proxies, 9 % fewer of its
+/// triangles on libero_spatial_00 and 47-228 of 16,384 pixels changed per suite, but a camera
+/// step costs no fewer instructions (lavapipe's cost of the bowls' small triangles is about what
+/// the per-frame grouping costs; runs/benchmarks/render_proxy_2026-12-22.md).
+pub const DEFAULT_PROXY_PIXELS: f32 = 0.0;
 
 /// One pushed leaf mesh in the batch's vertex and triangle lists.
 struct ShapeRange {

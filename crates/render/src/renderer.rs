@@ -79,7 +79,7 @@ impl Renderer {
     /// LIBERO bowl's 40 boxes, a ramekin's 25) as one proxy, its convex hull, open where the
     /// object is hollow and with its inside drawn (`proxy.rs`), where the object's bounding
     /// sphere spans fewer than `pixels` pixels of that camera's image
-    /// ([`DEFAULT_PROXY_PIXELS`](crate::DEFAULT_PROXY_PIXELS) unless set); 0 draws every part.
+    /// ([`DEFAULT_PROXY_PIXELS`](crate::DEFAULT_PROXY_PIXELS) = 0 unless set: every part drawn).
     pub fn set_proxy_pixels(&self, pixels: f32) {
         if let Ok(mut state) = self.shared.state.lock() {
             state.proxy_pixels = pixels.max(0.0);

@@ -7,6 +7,9 @@ mod common;
 
 use common::{imported, renderer};
 use phaselora_render::{DEFAULT_PROXY_PIXELS, Renderer};
+
+/// The threshold measured (2026-12-22): the agentview draws LIBERO's bowls as proxies.
+const PIXELS: f32 = 24.0;
 use phaselora_sim::scene::CameraSpec;
 use phaselora_sim::{RgbImage, World};
 
@@ -54,7 +57,7 @@ fn a_bowl_is_a_proxy_when_small_and_its_parts_when_large() {
         .expect("bowl");
     let p = world.bodies()[bowl.body].position().translation;
     let at = [p.x, p.y, p.z];
-    r.set_proxy_pixels(24.0);
+    r.set_proxy_pixels(PIXELS);
     // 3 m above, the 10 cm bowl spans about 5 px: its proxy (and its neighbours').
     r.render_cameras(world, &[camera_above(at, 3.0)]).unwrap();
     let far = r.last_stats().remove(0);
@@ -81,8 +84,7 @@ fn proxies_change_few_pixels_and_nothing_when_off() {
         let exact = render(&r, world, 0.0);
         // No object spans less than half a pixel: the proxy path runs, draws nothing else.
         assert_eq!(render(&r, world, 0.5), exact, "{suite}: 0.5 px");
-        r.set_proxy_pixels(DEFAULT_PROXY_PIXELS);
-        let lod = r.render_batch(&[world]).unwrap().remove(0);
+        let lod = render(&r, world, PIXELS);
         let stats = r.last_stats();
         for ((name, a), (_, b)) in exact.iter().zip(&lod) {
             let n = differ(a, b);
@@ -93,7 +95,7 @@ fn proxies_change_few_pixels_and_nothing_when_off() {
                 "{suite} {name}: {n} pixels differ"
             );
         }
-        if DEFAULT_PROXY_PIXELS > 0.0 && suite == "libero_spatial" {
+        if suite == "libero_spatial" {
             let agentview = stats.iter().find(|s| s.camera == "agentview").unwrap();
             assert!(agentview.proxies >= 2, "the two bowls: {stats:?}");
         }

@@ -37,41 +37,51 @@ struct Episode {
     reset_s: f64,
 }
 
-/// One timed episode: `steps` random actions after a reset (init state 0 where the scene has
-/// fixed states).
+/// One timed sample: `repeat` episodes of `steps` random actions, each after a reset (init
+/// state 0 where the scene has fixed states) with the same seed; rates over all of their steps,
+/// reset time of the first.
 fn episode(
     scene: &Arc<Scene>,
     renderer: Option<&Renderer>,
-    steps: usize,
+    (steps, repeat): (usize, usize),
     seed: u64,
     stats: bool,
 ) -> Result<Episode> {
-    let mut env = TabletopEnv::new(scene.clone())?;
-    if let Some(r) = renderer {
-        env.set_renderer(Box::new(r.clone()));
-    }
-    let mut opts = Info::new();
-    if scene.spec.init_states.is_some() {
-        opts.insert("init_state".into(), InfoValue::Int(0));
-        env.init_states()?;
-    }
-    let t = Instant::now();
-    env.reset(Some(seed), Some(&opts))?;
-    let reset_s = t.elapsed().as_secs_f64();
     let mut rng = StdRng::seed_from_u64(seed);
     let actions: Vec<Vec<f32>> = (0..steps).map(|_| random_action(&mut rng)).collect();
-    let (t, cpu) = (Instant::now(), cpu_seconds());
-    for a in &actions {
-        env.step(a)?;
+    let (mut wall, mut cpu_s, mut reset_s) = (0.0, 0.0, f64::NAN);
+    for k in 0..repeat.max(1) {
+        let mut env = TabletopEnv::new(scene.clone())?;
+        if let Some(r) = renderer {
+            env.set_renderer(Box::new(r.clone()));
+        }
+        let mut opts = Info::new();
+        if scene.spec.init_states.is_some() {
+            opts.insert("init_state".into(), InfoValue::Int(0));
+            env.init_states()?;
+        }
+        let t = Instant::now();
+        env.reset(Some(seed), Some(&opts))?;
+        if k == 0 {
+            reset_s = t.elapsed().as_secs_f64();
+        }
+        let (t, cpu) = (Instant::now(), cpu_seconds());
+        for a in &actions {
+            env.step(a)?;
+        }
+        wall += t.elapsed().as_secs_f64();
+        cpu_s += cpu_seconds() - cpu;
+        if stats
+            && k == 0
+            && let Some(w) = env.world()
+        {
+            print_stats(&scene.spec.name, w);
+        }
     }
-    let rate = steps as f64 / t.elapsed().as_secs_f64();
-    let cpu_rate = steps as f64 / (cpu_seconds() - cpu);
-    if stats && let Some(w) = env.world() {
-        print_stats(&scene.spec.name, w);
-    }
+    let total = (steps * repeat.max(1)) as f64;
     Ok(Episode {
-        rate,
-        cpu_rate,
+        rate: total / wall,
+        cpu_rate: total / cpu_s,
         reset_s,
     })
 }
@@ -164,9 +174,10 @@ pub(crate) fn bench(args: &Args) -> Result<()> {
         scenes.iter().map(|_| Vec::new()).collect();
     for run in 0..args.runs {
         for ((_, scene), out) in scenes.iter().zip(runs.iter_mut()) {
-            let plain = episode(scene, None, args.steps, run as u64, args.stats && run == 0)?;
+            let len = (args.steps, args.repeat);
+            let plain = episode(scene, None, len, run as u64, args.stats && run == 0)?;
             let cams = match &renderer {
-                Some(r) => Some(episode(scene, Some(r), args.steps, run as u64, false)?),
+                Some(r) => Some(episode(scene, Some(r), len, run as u64, false)?),
                 None => None,
             };
             out.push((plain, cams));
@@ -203,8 +214,8 @@ pub(crate) fn bench(args: &Args) -> Result<()> {
     let (base, base_cpu) = (rows[0].rate, rows[0].cpu_rate);
     let (base_cam, base_cam_cpu) = (rows[0].camera_rate, rows[0].camera_cpu_rate);
     println!(
-        "random actions, init state 0 ({} runs x {} steps, medians; ratios to {} in the same run)",
-        args.runs, args.steps, rows[0].scene
+        "random actions, init state 0 ({} runs x {} x {} steps, medians; ratios to {} in the same run)",
+        args.runs, args.repeat, args.steps, rows[0].scene
     );
     for r in &rows {
         let cam = match (r.camera_rate, base_cam, r.camera_cpu_rate, base_cam_cpu) {
@@ -243,7 +254,7 @@ pub(crate) fn bench(args: &Args) -> Result<()> {
         .collect();
     println!(
         "{}",
-        serde_json::json!({"bench": "sim_libero", "runs": args.runs, "steps": args.steps, "baseline": rows[0].scene, "rows": json})
+        serde_json::json!({"bench": "sim_libero", "runs": args.runs, "repeat": args.repeat, "steps": args.steps, "baseline": rows[0].scene, "rows": json})
     );
     Ok(())
 }

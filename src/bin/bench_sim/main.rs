@@ -41,6 +41,11 @@ struct Args {
     /// With `--libero`: measure only these rows (`baseline` or a suite name; repeatable).
     #[arg(long = "only")]
     only: Vec<String>,
+    /// With `--libero`: each run times this many episodes of `--steps` back to back per row
+    /// (each from a fresh reset, the same seed), so that one sample covers `repeat x steps`
+    /// steps and swings less on a shared host (1: one episode, as before).
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
     /// With `--libero`: skip the runs with both cameras (128 x 128, Mesa lavapipe on a machine
     /// without a GPU).
     #[arg(long)]
