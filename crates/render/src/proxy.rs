@@ -205,6 +205,9 @@ pub(crate) fn proxy_key(parts: impl Iterator<Item = (u64, Pose)>) -> u64 {
     h
 }
 
+/// A leaf shape's geometry fingerprint and drawn mesh, tessellated on first use.
+pub(crate) type MeshOf<'a> = dyn FnMut(&dyn Shape) -> (u64, Arc<Mesh>) + 'a;
+
 /// An object that some camera of the batch draws as its proxy.
 pub(crate) struct Group {
     /// The proxy, in the object's frame.
@@ -225,7 +228,7 @@ pub(crate) fn plan(
     shapes: &[VisualShape],
     cameras: &[(Mat4, (u32, u32))],
     pixels: f32,
-    mesh: &mut dyn FnMut(&dyn Shape) -> (u64, Arc<Mesh>),
+    mesh: &mut MeshOf,
     cache: &mut HashMap<u64, Option<Arc<Mesh>>>,
 ) -> (Vec<Option<usize>>, Vec<Group>) {
     let mut group_of = vec![None; shapes.len()];
