@@ -2,7 +2,9 @@
 //! state with LIBERO's protocol (10 wait steps, then the suite's step limit): turning the
 //! stove's knob on (LIBERO-goal 7), pulling a drawer open (LIBERO-goal 0), removing the
 //! cuboid from the blue plate (Piper), and the shipped Piper initial states, and LIBERO-10
-//! task 2 (knob on, then the moka pot). All run in about a second in release.
+//! task 2 (knob on, then the moka pot), and two LIBERO-object picks that used to fail: the
+//! flat cream cheese beside a lying can (the palm sat on the can) and the milk carton (it
+//! stayed on the opened fingers). All run in about a second in release.
 
 use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS, step_limit};
 use phaselora::libero_scenes::scene_path;
@@ -58,6 +60,32 @@ fn pulls_the_middle_drawer_open_by_a_front_grasp_of_its_handle() {
     let (ok, steps, phases) = episode(s, 0, step_limit("libero_goal").unwrap());
     assert!(ok, "not open after {steps} steps; phases {phases:?}");
     assert!(phases.contains(&Phase::Pull), "{phases:?}");
+}
+
+#[test]
+fn grasps_the_flat_cream_cheese_beside_the_lying_can() {
+    // LIBERO-object 1, state 1: the tomato-sauce can lies 1.5 cm off along the box's long
+    // side and 7-13 cm along the closing axis; over the box's centre the palm (20 cm along
+    // the closing axis) sits on the can 3 cm above the grasp. The grasp moves along the box.
+    let s = scene("scenes/libero", "libero_object", 1);
+    let (ok, steps, phases) = episode(s, 1, step_limit("libero_object").unwrap());
+    assert!(
+        ok,
+        "not in the basket after {steps} steps; phases {phases:?}"
+    );
+}
+
+#[test]
+fn the_released_milk_carton_leaves_the_opened_fingers() {
+    // LIBERO-object 7, state 2: with Rapier's 5 cm contact-recycling bound the carton kept
+    // its closed-grasp contacts after release and rose with the open hand; imported scenes
+    // recycle within 1 cm.
+    let s = scene("scenes/libero", "libero_object", 7);
+    let (ok, steps, phases) = episode(s, 2, step_limit("libero_object").unwrap());
+    assert!(
+        ok,
+        "not in the basket after {steps} steps; phases {phases:?}"
+    );
 }
 
 #[test]

@@ -39,6 +39,7 @@ fn hand_written_scenes_have_no_physics_table_and_imported_ones_do() {
     assert_eq!(p.prediction_distance, Some(0.005));
     assert_eq!(p.sleep_after, Some(0.05));
     assert!(p.wake_near_robot);
+    assert_eq!(p.contact_recycle_distance, Some(0.01));
 }
 
 #[test]
@@ -48,6 +49,10 @@ fn bad_physics_values_are_rejected_with_their_line() {
         ("solver_iterations = 0", "physics.solver_iterations"),
         ("prediction_distance = -0.01", "physics.prediction_distance"),
         ("sleep_after = nan", "physics.sleep_after"),
+        (
+            "contact_recycle_distance = -0.001",
+            "physics.contact_recycle_distance",
+        ),
     ] {
         let text = format!("{base}\n[physics]\n{table}\n");
         let e = Scene::from_str(&text, Path::new("tests/data/x.toml")).unwrap_err();

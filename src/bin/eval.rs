@@ -198,6 +198,14 @@ fn main() -> Result<()> {
                             .map(|v| (v * 1000.0).round() / 1000.0)
                             .collect();
                         eprint!("parts {parts:?} ");
+                        let touch: Vec<String> = w
+                            .robot_contacts()
+                            .iter()
+                            .map(|(l, o, d)| format!("{l}-{o}:{:.1}", d * 1000.0))
+                            .collect();
+                        if !touch.is_empty() {
+                            eprint!("touch {touch:?} ");
+                        }
                         eprintln!(
                             "{steps:3} {:?} {:?} site {:?} obj {:?} tilt {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
                             expert.as_ref().and_then(|x| x.last()),

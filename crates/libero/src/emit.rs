@@ -100,7 +100,7 @@ pub fn predicate_name(bddl: &str) -> &'static str {
 
 /// The `[physics]` table of every imported scene: the speed settings measured in
 /// crates/sim/README.md ("Simulation cost"); hand-written scenes have none.
-const PHYSICS: &str = "\n# Speed settings of imported scenes (crates/sim/README.md, \"Simulation cost\")\n[physics]\nsolver_iterations = 1\nprediction_distance = 0.005\nsleep_after = 0.05\nwake_near_robot = true\n";
+const PHYSICS: &str = "\n# Speed settings of imported scenes (crates/sim/README.md, \"Simulation cost\")\n[physics]\nsolver_iterations = 1\nprediction_distance = 0.005\nsleep_after = 0.05\nwake_near_robot = true\ncontact_recycle_distance = 0.01\n";
 
 /// The scene file of `task`; `init_states` is the init-state file name next to it.
 pub fn scene_toml(

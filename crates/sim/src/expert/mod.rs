@@ -13,7 +13,8 @@
 //! leaves under joint friction and load.
 //!
 //! Skills: pick (top-down; hollow objects by their rim, fingers across the wall; boxes with
-//! the fingers across their narrow side), place on (object, table region, fixture site),
+//! the fingers across their narrow side, the grasp moved along the long side when the palm
+//! above it would sit on a taller neighbour: [`palm`]), place on (object, table region, fixture site),
 //! place in (basket, bowl, caddy, drawer, microwave: sites are targets like any site), open a
 //! drawer (grasp its handle bar from the front, the hand turned horizontal, and pull:
 //! [`front_grasp`]; a hand turned that way backs out and turns back before the next skill),
@@ -33,6 +34,7 @@ pub mod clearance;
 pub mod contact_skills;
 pub mod front_grasp;
 pub mod geometry;
+pub mod palm;
 pub mod pick_place;
 pub mod plan;
 pub mod reach;

@@ -259,7 +259,23 @@ pub fn view(
         let yaw = across.map_or(0.0, |a| {
             crate::scripted::wrap(a.dir[1].atan2(a.dir[0]) - closing_yaw, a.period)
         });
-        ([c[0], c[1], z], yaw)
+        // A box's grasp moves along its long side when the palm above it would sit on a
+        // taller neighbour ([`palm`](super::palm)).
+        let shift = across.filter(|_| !geometry.ball).map_or(0.0, |a| {
+            let perp = [-a.dir[1], a.dir[0]];
+            let (lo_p, hi_p) =
+                geometry
+                    .points
+                    .iter()
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), p| {
+                        let r = super::geometry::rotate(quat, *p);
+                        let v = r[0] * perp[0] + r[1] * perp[1];
+                        (l.min(v), h.max(v))
+                    });
+            super::palm::long_side_shift([c[0], c[1], z], a.dir, 0.5 * (hi_p - lo_p), obstacles)
+        });
+        let perp = across.map_or([0.0, 0.0], |a| [-a.dir[1], a.dir[0]]);
+        ([c[0] + shift * perp[0], c[1] + shift * perp[1], z], yaw)
     };
     // Half extent along the closing direction once aligned: across the narrow side for boxes,
     // the footprint for round objects, the wall for hollow ones.

@@ -27,6 +27,13 @@ pub struct PhysicsSpec {
     /// (default false: only Rapier's own wake rules).
     #[serde(default)]
     pub wake_near_robot: bool,
+    /// Rapier's contact recycling (m; default Rapier's 0.05): a contact pair whose relative
+    /// pose drifted less than this since its last full update keeps its contact points,
+    /// normals and anchors; 0 turns recycling off. With the default a released carton stayed
+    /// glued to the opened fingers (its frozen contacts from the closed grasp, the fingers
+    /// having opened by less than 5 cm).
+    #[serde(default)]
+    pub contact_recycle_distance: Option<f32>,
 }
 
 impl PhysicsSpec {
@@ -60,6 +67,16 @@ impl PhysicsSpec {
                 format!("must be a positive number of seconds, got {t}"),
                 sec,
                 Some("sleep_after"),
+            ));
+        }
+        if let Some(d) = self.contact_recycle_distance
+            && !(d.is_finite() && (0.0..=0.1).contains(&d))
+        {
+            return Err(issue(
+                "physics.contact_recycle_distance",
+                format!("must lie in [0, 0.1] m, got {d}"),
+                sec,
+                Some("contact_recycle_distance"),
             ));
         }
         Ok(())

@@ -4,6 +4,7 @@
 //! scene. See crates/sim/README.md, "Simulation cost".
 //!
 //! - `solver_iterations`, `prediction_distance`: Rapier's integration parameters.
+//! - `contact_recycle_distance`: Rapier's contact-recycling drift bound (0: off).
 //! - `sleep_after`: the sleep delay of objects and fixture parts (LIBERO's fixed initial
 //!   states rest from the first step, and a resting compound object costs ~10x more awake than
 //!   asleep through its boxes' contact pairs).
@@ -27,6 +28,11 @@ pub(crate) fn apply(phys: &mut PhysicsWorld, spec: &PhysicsSpec) {
     if let Some(d) = spec.prediction_distance {
         // length_unit is 1 (metres).
         phys.integration_parameters.normalized_prediction_distance = d;
+    }
+    if let Some(d) = spec.contact_recycle_distance {
+        phys.integration_parameters.contact_recycling = d > 0.0;
+        phys.integration_parameters
+            .normalized_contact_recycle_distance = d;
     }
     if let Some(t) = spec.sleep_after {
         for (_, b) in phys.bodies.iter_mut() {

@@ -45,6 +45,54 @@ impl World {
         }
     }
 
+    /// The robot's touching contacts after the last step (for traces): the robot link's name,
+    /// what it touches (an object's or fixture's scene name, `table`, `robot` or `?`) and the
+    /// deepest penetration (m, positive = overlap), one entry per touching pair.
+    pub fn robot_contacts(&self) -> Vec<(String, String, f32)> {
+        let link_of = |c: ColliderHandle| {
+            self.robot
+                .loaded
+                .links
+                .iter()
+                .find(|l| l.colliders.contains(&c))
+                .map(|l| l.name.clone())
+        };
+        let name_of = |c: ColliderHandle| {
+            if c == self.table {
+                return "table".to_string();
+            }
+            if let Some(o) = self.objects.iter().find(|o| o.colliders.contains(&c)) {
+                return o.name.clone();
+            }
+            if let Some(f) = self.fixtures.iter().find(|f| f.colliders.contains(&c)) {
+                return f.name.clone();
+            }
+            if link_of(c).is_some() {
+                return "robot".to_string();
+            }
+            "?".to_string()
+        };
+        let mut out = Vec::new();
+        for p in self.phys.narrow_phase.contact_pairs() {
+            if !p.has_any_active_contact() {
+                continue;
+            }
+            let depth = p
+                .manifolds()
+                .iter()
+                .flat_map(|m| m.points.iter())
+                .map(|pt| -pt.dist)
+                .fold(f32::NEG_INFINITY, f32::max);
+            for (a, b) in [(p.collider1, p.collider2), (p.collider2, p.collider1)] {
+                if let Some(l) = link_of(a) {
+                    out.push((l, name_of(b), depth));
+                    break;
+                }
+            }
+        }
+        out
+    }
+
     /// Teleports an object (pose of its bottom centre, world frame) and zeroes its velocity,
     /// as LIBERO's `set_init_state` does. Returns false for an unknown name.
     pub fn set_object_pose(&mut self, name: &str, pose: Pose) -> bool {
