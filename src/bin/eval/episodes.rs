@@ -318,6 +318,14 @@ fn trace_line(r: &Running, world: &World, action: &[f32; 7]) {
         .map(round)
         .collect();
     eprint!("parts {parts:?} ");
+    let touch: Vec<String> = world
+        .robot_contacts()
+        .iter()
+        .map(|(l, o, d)| format!("{l}-{o}:{:.1}", d * 1000.0))
+        .collect();
+    if !touch.is_empty() {
+        eprint!("touch {touch:?} ");
+    }
     eprintln!(
         "{:3} {:?} {:?} site {:?} obj {:?} tilt {:?} fingers {:?} cmd {:.2} a {:?} q {:?}",
         r.steps,
