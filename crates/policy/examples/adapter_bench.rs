@@ -126,6 +126,7 @@ pub fn kernel_only() {
         f(32 * 4),
         f(320 * 128),
     );
+    let b: Vec<&[f32]> = b.chunks_exact(16 * 128).collect();
     let (mut fw, mut bw) = (vec![], vec![]);
     for _ in 0..200 {
         let t0 = Instant::now();

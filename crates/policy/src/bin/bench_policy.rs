@@ -15,6 +15,7 @@ use phaselora_policy::dataset::tokenizer::Tokenizer;
 use phaselora_policy::dataset::{self, EpisodeDataset, Observation, TrainingSet};
 use phaselora_policy::inference::policy::Policy;
 use phaselora_policy::kernels::gru_kernel::input::set_dense_only;
+use phaselora_policy::kernels::phaselora_kernel::{KernelMode, set_mode as set_kernel_mode};
 use phaselora_policy::model::{PolicyConfig, VlaModel};
 use phaselora_policy::router::weak_targets::WeakTargetConfig;
 use phaselora_policy::train::loss::with_router_overlap;
@@ -41,7 +42,9 @@ struct Args {
     /// `<adapter>:no_overlap` adds that adapter with the router run after the prefix transformer
     /// instead of beside it (`PHASELORA_ROUTER_OVERLAP=0` for one variant, timed in the same rounds);
     /// `<adapter>:dense_router_input` (after any `:no_overlap`) runs the router's GRU input side
-    /// on its dense path instead of the factored one.
+    /// on its dense path instead of the factored one; `<adapter>:stacked_kernel` (last) runs the
+    /// fused PhaseLoRA op's earlier stacked formulation, `<adapter>:serial_kernel` its per-sample
+    /// one without the split over two threads.
     #[arg(long)]
     adapters: Option<String>,
     /// Prefix / expert ranks.
@@ -133,9 +136,19 @@ fn main() -> Result<()> {
         // same rounds as the default.
         // `<adapter>:dense_router_input`: the router's input side on its dense path
         // (`kernels::gru_kernel::input::set_dense_only`) instead of the factored one.
-        let (kind_name, dense_input) = match name.strip_suffix(":dense_router_input") {
+        // `<adapter>:stacked_kernel` / `<adapter>:serial_kernel` (last suffix): the fused
+        // PhaseLoRA op's earlier stacked formulation, or the per-sample one on the calling
+        // thread only (`kernels::phaselora_kernel::set_mode`).
+        let (kind_name, kernel_mode) = if let Some(k) = name.strip_suffix(":stacked_kernel") {
+            (k, KernelMode::Stacked)
+        } else if let Some(k) = name.strip_suffix(":serial_kernel") {
+            (k, KernelMode::PerSampleSerial)
+        } else {
+            (name.as_str(), KernelMode::PerSample)
+        };
+        let (kind_name, dense_input) = match kind_name.strip_suffix(":dense_router_input") {
             Some(k) => (k, true),
-            None => (name.as_str(), false),
+            None => (kind_name, false),
         };
         let (kind_name, overlap) = match kind_name.strip_suffix(":no_overlap") {
             Some(k) => (k, Some(false)),
@@ -161,7 +174,7 @@ fn main() -> Result<()> {
         variants.push((
             name.clone(),
             trainer,
-            (overlap, dense_input),
+            (overlap, dense_input, kernel_mode),
             policy,
             Vec::new(),
             Vec::new(),
@@ -169,14 +182,17 @@ fn main() -> Result<()> {
     }
     // Training steps, round-robin over the variants (run 0 is a warm-up).
     for run in 0..=runs {
-        for (_, trainer, (overlap, dense_input), _, train_ms, _) in variants.iter_mut() {
+        for (_, trainer, (overlap, dense_input, kernel_mode), _, train_ms, _) in variants.iter_mut()
+        {
             set_dense_only(*dense_input);
+            set_kernel_mode(*kernel_mode);
             let t = Instant::now();
             match overlap {
                 Some(on) => with_router_overlap(*on, || trainer.step_on_batch(&batch_ad))?,
                 None => trainer.step_on_batch(&batch_ad)?,
             };
             set_dense_only(false);
+            set_kernel_mode(KernelMode::PerSample);
             if run > 0 {
                 train_ms.push(t.elapsed().as_secs_f64() * 1e3);
             }

@@ -7,7 +7,7 @@
 //! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
 //! adapter runs the composed ops.
 
-use crate::kernels::flex_io::{from_host, host};
+use crate::kernels::flex_io::from_host;
 use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -73,44 +73,64 @@ fn dims_of(inp: &Inputs) -> (DeltaDims, [bool; 4]) {
     )
 }
 
-/// Inputs and activations kept for the backward pass.
+/// Inputs and activations kept for the backward pass. The inputs are the tensors themselves
+/// (shared storage, not copies), read in place by the backward pass.
 #[derive(Debug)]
 struct Tape {
     d: DeltaDims,
     /// Which of `B0..B3` were given.
     present: [bool; 4],
-    x: Vec<f32>,
-    a: Vec<f32>,
-    b: Vec<f32>,
-    c: Vec<f32>,
+    x: FloatTensor<Flex>,
+    a: FloatTensor<Flex>,
+    c: FloatTensor<Flex>,
+    /// The present factors, in order.
+    b: Vec<FloatTensor<Flex>>,
     act: DeltaTape,
+}
+
+/// `t` itself when its elements can be read in place as a row-major `f32` slice, else a
+/// contiguous copy.
+fn readable(t: &FloatTensor<Flex>) -> FloatTensor<Flex> {
+    if t.as_slice::<f32>().is_some() {
+        t.clone()
+    } else {
+        t.to_contiguous()
+    }
+}
+
+/// The row-major elements of a tensor returned by [`readable`].
+fn slice(t: &FloatTensor<Flex>) -> &[f32] {
+    t.as_slice::<f32>()
+        .expect("fused PhaseLoRA: readable() gives a contiguous f32 tensor")
 }
 
 fn run_forward(inp: Inputs, tape: bool) -> (FloatTensor<Flex>, Option<Tape>) {
     let (d, present) = dims_of(&inp);
-    let (xv, av, cv) = (host(inp[0]), host(inp[1]), host(inp[2]));
-    let mut bv = Vec::with_capacity(d.terms * d.rank * d.d_out);
-    for (i, p) in present.iter().enumerate() {
-        if *p {
-            bv.extend_from_slice(&host(inp[3 + i]));
-        }
-    }
+    let (x, a, c) = (readable(inp[0]), readable(inp[1]), readable(inp[2]));
+    let b: Vec<FloatTensor<Flex>> = present
+        .iter()
+        .zip(&inp[3..])
+        .filter(|(p, _)| **p)
+        .map(|(_, t)| readable(t))
+        .collect();
+    let bs: Vec<&[f32]> = b.iter().map(slice).collect();
     let inputs = DeltaInputs {
-        x: &xv,
-        a: &av,
-        b: &bv,
-        c: &cv,
+        x: slice(&x),
+        a: slice(&a),
+        b: &bs,
+        c: slice(&c),
     };
     let (out, act) = phaselora_kernel::forward(d, inputs, tape);
+    drop(bs);
     (
         from_host(out, vec![d.batch, d.tokens, d.d_out]),
         act.map(|act| Tape {
             d,
             present,
-            x: xv,
-            a: av,
-            b: bv,
-            c: cv,
+            x,
+            a,
+            c,
+            b,
             act,
         }),
     )
@@ -141,20 +161,21 @@ impl Backward<Flex, 7> for DeltaBackward {
 
     fn backward(self, ops: Ops<Self::State, 7>, grads: &mut Gradients, _: &mut Checkpointer) {
         let ids: [Option<NodeId>; 7] = ops.parents.map(|n| n.map(|n| n.id));
-        let dout = grads.consume::<Flex>(&ops.node);
+        let dout = readable(&grads.consume::<Flex>(&ops.node));
         let t = &*ops.state.0;
         let d = t.d;
         let need_b = ids[3..].iter().any(Option::is_some);
+        let bs: Vec<&[f32]> = t.b.iter().map(slice).collect();
         let g = phaselora_kernel::backward(
             d,
             &t.act,
             DeltaInputs {
-                x: &t.x,
-                a: &t.a,
-                b: &t.b,
-                c: &t.c,
+                x: slice(&t.x),
+                a: slice(&t.a),
+                b: &bs,
+                c: slice(&t.c),
             },
-            &host(&dout),
+            slice(&dout),
             [ids[0].is_some(), ids[1].is_some(), need_b, ids[2].is_some()],
         );
         let put = |grads: &mut Gradients, id: Option<NodeId>, v: Option<Vec<f32>>, shape| {

@@ -2,7 +2,9 @@
 //! AVX2 and the baseline, picked once per call from what the CPU has.
 
 /// Runs `$body(args)` compiled for the best instruction set this CPU has (AVX-512, AVX2 or the
-/// baseline). No FMA contraction happens in any version, so all give identical results.
+/// baseline). No FMA contraction happens in any version, so all give identical results (the AVX2
+/// version may use FMA instructions: `isa()` picks it only on CPUs with FMA, and bodies that call
+/// `f32::mul_add` then get the instruction instead of a library call; the rounding is the same).
 macro_rules! simd_dispatch {
     ($body:ident, $avx512:ident, $avx2:ident, ($($arg:ident: $ty:ty),*)) => {
         simd_dispatch!($body, $avx512, $avx2, ($($arg: $ty),*) -> ());
@@ -15,7 +17,7 @@ macro_rules! simd_dispatch {
             $body($($arg),*)
         }
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         #[allow(clippy::too_many_arguments)]
         fn $avx2($($arg: $ty),*) -> $ret {
             $body($($arg),*)

@@ -1,14 +1,24 @@
 //! Host `f32` kernels of the PhaseLoRA update `ΔW_t x` for a batch (forward and backward), used
 //! by the fused op in [`crate::kernels::phaselora_op`].
 //!
-//! For rows `x: [n, d_in]` (sample `s = row / tokens`), shared `A: [d_in, r]`, stacked factors
-//! `B = [B0; B_P; B_E; B_PE]: [k r, d_out]` and per-sample coefficients `c: [batch, k]`
-//! (`c[s, 0] = 1`): `h = x A`, `hk[row, j r + q] = c[s, j] h[row, q]`, `out = hk B`. Three
-//! products of the forward and backward are `gemm` calls; the coefficient scaling and its
-//! adjoints are short loops.
+//! For rows `x: [n, d_in]` (sample `s = row / tokens`), shared `A: [d_in, r]`, factors
+//! `B_0..B_{k-1}: [r, d_out]` (`B0, B_P, B_E, B_PE`, the present ones) and per-sample
+//! coefficients `c: [batch, k]` (`c[s, 0] = 1` in the model): `h = x A` and, per sample,
+//! `B_t(s) = Σ_j c[s, j] B_j`, `out[row] = h[row] B_t(s)`. This is the stacked product
+//! `[h, c_1 h, ..] [B_0; B_1; ..]` of the composed ops regrouped: per sample the `[tokens, r] ×
+//! [r, d_out]` product with the combined factor instead of an inner size of `k r` for every row
+//! (about a third of the multiply-adds at the model's shapes: 10 tokens per sample, `k = 4`).
+//!
+//! `h = x A` and the backward's `dA = xᵀ dh`, `dx = dh Aᵀ` are `gemm` calls; the per-sample
+//! products are small register-blocked loops ([`small_gemm`]). Every output element of those is
+//! one fused multiply-add chain from zero in the order of the inner index, the order of `gemm`'s
+//! microkernel, so with `B_1.. = 0` (then `B_t = B_0` exactly) the output is bit for bit the
+//! LoRA product `(x A) B_0` (tested at the model's shapes in `adapters/tests.rs`). The loops use
+//! `f32::mul_add` (one rounding) in every instruction-set version, so all give the same bits.
 
 use crate::kernels::host_gemm::{View, matmul};
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
+use rayon::prelude::*;
 
 /// Shapes of one fused PhaseLoRA delta.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,7 +31,7 @@ pub struct DeltaDims {
     pub d_in: usize,
     /// Rank `r`.
     pub rank: usize,
-    /// Stacked factors `k` (`B0` included).
+    /// Factors `k` (`B0` included).
     pub terms: usize,
     /// Output width.
     pub d_out: usize,
@@ -31,8 +41,8 @@ impl DeltaDims {
     fn rows(&self) -> usize {
         self.batch * self.tokens
     }
-    fn kr(&self) -> usize {
-        self.terms * self.rank
+    fn factor_len(&self) -> usize {
+        self.rank * self.d_out
     }
 }
 
@@ -41,9 +51,45 @@ impl DeltaDims {
 pub struct DeltaTape {
     /// `h = x A`, `[n, r]`.
     pub h: Vec<f32>,
-    /// Coefficient-scaled copies of `h`, `[n, k r]`.
-    pub hk: Vec<f32>,
+    /// The stacked kernel's scaled activations `[n, k r]` ([`KernelMode::Stacked`] only).
+    stacked_hk: Option<Vec<f32>>,
 }
+
+/// Which formulation the fused op runs (results agree within rounding; all are deterministic and
+/// equal LoRA bit for bit with zero descriptor factors).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelMode {
+    /// Per-sample `B_t(s)`, the batch split over two threads (default).
+    PerSample,
+    /// Per-sample `B_t(s)` on the calling thread only (same bits as [`KernelMode::PerSample`]).
+    PerSampleSerial,
+    /// The earlier stacked product of inner size `k r` ([`stacked`]).
+    Stacked,
+}
+
+static MODE: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Sets the formulation of every later fused PhaseLoRA call in this process (the benchmarks'
+/// in-process A/B; [`KernelMode::PerSample`] by default).
+pub fn set_mode(mode: KernelMode) {
+    let v = match mode {
+        KernelMode::PerSample => 0,
+        KernelMode::PerSampleSerial => 1,
+        KernelMode::Stacked => 2,
+    };
+    MODE.store(v, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The formulation set by [`set_mode`].
+pub fn mode() -> KernelMode {
+    match MODE.load(std::sync::atomic::Ordering::Relaxed) {
+        1 => KernelMode::PerSampleSerial,
+        2 => KernelMode::Stacked,
+        _ => KernelMode::PerSample,
+    }
+}
+
+mod stacked;
 
 /// Gradients of one fused delta (each `None` when not requested).
 #[derive(Clone, Debug, Default)]
@@ -52,7 +98,7 @@ pub struct DeltaGrads {
     pub x: Option<Vec<f32>>,
     /// `∂/∂A`, `[d_in, r]`.
     pub a: Option<Vec<f32>>,
-    /// `∂/∂B`, `[k r, d_out]`.
+    /// `∂/∂B_j`, `[k r, d_out]` (the factors stacked in order).
     pub b: Option<Vec<f32>>,
     /// `∂/∂c`, `[batch, k]`.
     pub c: Option<Vec<f32>>,
@@ -65,8 +111,8 @@ pub struct DeltaInputs<'a> {
     pub x: &'a [f32],
     /// `A: [d_in, r]`.
     pub a: &'a [f32],
-    /// `B: [k r, d_out]`.
-    pub b: &'a [f32],
+    /// The `k` factors `B_j: [r, d_out]`, in order.
+    pub b: &'a [&'a [f32]],
     /// `c: [batch, k]`.
     pub c: &'a [f32],
 }
@@ -90,68 +136,196 @@ fn transposed(data: &[f32], cols: usize) -> View<'_> {
     }
 }
 
-/// `hk[row, j r + q] = c[s, j] h[row, q]`.
+/// `c[i, 0..NR] = Σ_p a[i, p] b[p, 0..NR]` for `MR` rows, one FMA chain from zero per element in
+/// `p` order. `a[i, p] = a[i * a_rs + p * a_cs]`; `b` and `c` are row-major with leading
+/// dimensions `ldb`, `ldc`; all three start at the tile's origin.
 #[inline(always)]
-fn scale_rows_body(d: DeltaDims, h: &[f32], c: &[f32], hk: &mut [f32]) {
-    let (r, k, kr) = (d.rank, d.terms, d.kr());
-    for (row, (hr, hkr)) in h.chunks_exact(r).zip(hk.chunks_exact_mut(kr)).enumerate() {
-        let cs = &c[(row / d.tokens) * k..][..k];
-        for (&cj, out) in cs.iter().zip(hkr.chunks_exact_mut(r)) {
-            for (o, &v) in out.iter_mut().zip(hr) {
-                *o = cj * v;
+fn tile<const MR: usize, const NR: usize>(
+    (k, a, a_rs, a_cs, b, ldb): (usize, &[f32], usize, usize, &[f32], usize),
+    c: &mut [f32],
+    ldc: usize,
+) {
+    let mut acc = [[0.0f32; NR]; MR];
+    for p in 0..k {
+        let brow: &[f32; NR] = b[p * ldb..][..NR].try_into().expect("NR elements");
+        for (i, acc_i) in acc.iter_mut().enumerate() {
+            let ai = a[i * a_rs + p * a_cs];
+            for (o, &bv) in acc_i.iter_mut().zip(brow) {
+                *o = ai.mul_add(bv, *o);
             }
+        }
+    }
+    for (i, acc_i) in acc.iter().enumerate() {
+        c[i * ldc..][..NR].copy_from_slice(acc_i);
+    }
+}
+
+/// `c[m × n] = a[m × k] b[k × n]` (`c`, `b` row-major with leading dimensions `ldc`, `ldb`),
+/// register-blocked; each element is one FMA chain from zero over `p = 0..k` in order, whatever
+/// the blocking.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn small_gemm_body(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    a_rs: usize,
+    a_cs: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    let mut i = 0;
+    while i < m {
+        let mr = match m - i {
+            4.. => 4,
+            2..4 => 2,
+            _ => 1,
+        };
+        let mut j = 0;
+        while j < n {
+            let (ab, bb, cb) = (&a[i * a_rs..], &b[j..], &mut c[i * ldc + j..]);
+            let nr = match n - j {
+                32.. => 32,
+                16..32 => 16,
+                _ => 1,
+            };
+            let args = (k, ab, a_rs, a_cs, bb, ldb);
+            match (mr, nr) {
+                (4, 32) => tile::<4, 32>(args, cb, ldc),
+                (4, 16) => tile::<4, 16>(args, cb, ldc),
+                (4, _) => tile::<4, 1>(args, cb, ldc),
+                (2, 32) => tile::<2, 32>(args, cb, ldc),
+                (2, 16) => tile::<2, 16>(args, cb, ldc),
+                (2, _) => tile::<2, 1>(args, cb, ldc),
+                (_, 32) => tile::<1, 32>(args, cb, ldc),
+                (_, 16) => tile::<1, 16>(args, cb, ldc),
+                _ => tile::<1, 1>(args, cb, ldc),
+            }
+            j += nr;
+        }
+        i += mr;
+    }
+}
+
+/// `bt = Σ_j c[j] b[j]` element-wise, one FMA chain from zero in `j` order (so `bt = b[0]`
+/// exactly when `c[0] = 1` and the other factors are zero).
+#[inline(always)]
+fn combine_body(c: &[f32], b: &[&[f32]], bt: &mut [f32]) {
+    bt.fill(0.0);
+    for (&cj, bj) in c.iter().zip(b) {
+        for (o, &v) in bt.iter_mut().zip(bj.iter()) {
+            *o = cj.mul_add(v, *o);
         }
     }
 }
 
-/// `dh[row, q] = Σ_j c[s, j] dhk[row, j r + q]`.
+/// `Σ_i u[i] v[i]` over 64 lanes (fixed order: lanes, then a fixed tree, then the tail).
 #[inline(always)]
-fn unscale_rows_body(d: DeltaDims, dhk: &[f32], c: &[f32], dh: &mut [f32]) {
-    let (r, k, kr) = (d.rank, d.terms, d.kr());
-    for (row, (dhr, dr)) in dh.chunks_exact_mut(r).zip(dhk.chunks_exact(kr)).enumerate() {
-        let cs = &c[(row / d.tokens) * k..][..k];
-        for (&cj, part) in cs.iter().zip(dr.chunks_exact(r)) {
-            for (o, &v) in dhr.iter_mut().zip(part) {
-                *o += cj * v;
-            }
+fn dot_body(u: &[f32], v: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 64];
+    let (cu, cv) = (u.chunks_exact(64), v.chunks_exact(64));
+    let tail: f32 = cu
+        .remainder()
+        .iter()
+        .zip(cv.remainder())
+        .fold(0.0, |t, (&p, &q)| p.mul_add(q, t));
+    for (x, y) in cu.zip(cv) {
+        for ((o, &p), &q) in acc.iter_mut().zip(x).zip(y) {
+            *o = p.mul_add(q, *o);
         }
+    }
+    let mut w = 32;
+    while w > 0 {
+        for l in 0..w {
+            acc[l] += acc[l + w];
+        }
+        w /= 2;
+    }
+    acc[0] + tail
+}
+
+simd_dispatch!(small_gemm_body, small_gemm_avx512, small_gemm_avx2, (m: usize, n: usize, k: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], ldb: usize, c: &mut [f32], ldc: usize));
+simd_dispatch!(combine_body, combine_avx512, combine_avx2, (c: &[f32], b: &[&[f32]], bt: &mut [f32]));
+simd_dispatch!(dot_body, dot_avx512, dot_avx2, (u: &[f32], v: &[f32]) -> f32);
+
+/// [`small_gemm_body`] compiled for `isa`.
+#[allow(clippy::too_many_arguments)]
+fn small_gemm(
+    isa: Isa,
+    (m, n, k): (usize, usize, usize),
+    a: &[f32],
+    (a_rs, a_cs): (usize, usize),
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+) {
+    match isa {
+        // SAFETY: the CPU has the feature (checked by `isa()`).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { small_gemm_avx512(m, n, k, a, a_rs, a_cs, b, ldb, c, ldc) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { small_gemm_avx2(m, n, k, a, a_rs, a_cs, b, ldb, c, ldc) },
+        Isa::Base => small_gemm_body(m, n, k, a, a_rs, a_cs, b, ldb, c, ldc),
     }
 }
 
-/// `dc[s, j] = Σ_{rows of s} Σ_q h[row, q] dhk[row, j r + q]`: per sample, the products are
-/// accumulated element-wise over its rows (vectorises), then each `r`-block is summed.
-#[inline(always)]
-fn coefficient_grads_body(d: DeltaDims, h: &[f32], dhk: &[f32], dc: &mut [f32]) {
-    let (r, k, kr, t) = (d.rank, d.terms, d.kr(), d.tokens);
-    let mut acc = vec![0.0f32; kr];
-    for (s, dcs) in dc.chunks_exact_mut(k).enumerate() {
-        acc.fill(0.0);
-        for row in s * t..(s + 1) * t {
-            let (hr, dr) = (&h[row * r..(row + 1) * r], &dhk[row * kr..(row + 1) * kr]);
-            for (a, part) in acc.chunks_exact_mut(r).zip(dr.chunks_exact(r)) {
-                for ((a, &p), &q) in a.iter_mut().zip(part).zip(hr) {
-                    *a += p * q;
-                }
-            }
-        }
-        for (dcj, a) in dcs.iter_mut().zip(acc.chunks_exact(r)) {
-            *dcj = a.iter().sum();
-        }
+fn combine(isa: Isa, c: &[f32], b: &[&[f32]], bt: &mut [f32]) {
+    match isa {
+        // SAFETY: the CPU has the feature (checked by `isa()`).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { combine_avx512(c, b, bt) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { combine_avx2(c, b, bt) },
+        Isa::Base => combine_body(c, b, bt),
     }
 }
 
-simd_dispatch!(scale_rows_body, scale_rows_avx512, scale_rows_avx2, (d: DeltaDims, h: &[f32], c: &[f32], hk: &mut [f32]));
-simd_dispatch!(unscale_rows_body, unscale_rows_avx512, unscale_rows_avx2, (d: DeltaDims, dhk: &[f32], c: &[f32], dh: &mut [f32]));
-simd_dispatch!(coefficient_grads_body, coefficient_grads_avx512, coefficient_grads_avx2, (d: DeltaDims, h: &[f32], dhk: &[f32], dc: &mut [f32]));
+fn dot(isa: Isa, u: &[f32], v: &[f32]) -> f32 {
+    match isa {
+        // SAFETY: the CPU has the feature (checked by `isa()`).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { dot_avx512(u, v) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { dot_avx2(u, v) },
+        Isa::Base => dot_body(u, v),
+    }
+}
+
+fn check_inputs(d: DeltaDims, inp: &DeltaInputs) {
+    assert_eq!(inp.x.len(), d.rows() * d.d_in, "phaselora delta: x");
+    assert_eq!(inp.a.len(), d.d_in * d.rank, "phaselora delta: A");
+    assert_eq!(inp.b.len(), d.terms, "phaselora delta: one factor per term");
+    for b in inp.b {
+        assert_eq!(b.len(), d.factor_len(), "phaselora delta: B");
+    }
+    assert_eq!(inp.c.len(), d.batch * d.terms, "phaselora delta: c");
+}
 
 /// `out = (c ⊙ x A) B`, `[n, d_out]`, and the tape when `tape`.
 pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<DeltaTape>) {
-    let DeltaInputs { x, a, b, c } = inp;
-    let (n, r, k, kr) = (d.rows(), d.rank, d.terms, d.kr());
-    assert_eq!(x.len(), n * d.d_in, "phaselora delta: x");
-    assert_eq!(a.len(), d.d_in * r, "phaselora delta: A");
-    assert_eq!(b.len(), kr * d.d_out, "phaselora delta: B");
-    assert_eq!(c.len(), d.batch * k, "phaselora delta: c");
+    check_inputs(d, &inp);
+    if mode() == KernelMode::Stacked {
+        let b = inp.b.concat();
+        let si = stacked::StackedInputs {
+            x: inp.x,
+            a: inp.a,
+            b: &b,
+            c: inp.c,
+        };
+        let (out, t) = stacked::forward(d, si, tape);
+        return (
+            out,
+            t.map(|t| DeltaTape {
+                h: t.h,
+                stacked_hk: Some(t.hk),
+            }),
+        );
+    }
+    let (n, r, k, t) = (d.rows(), d.rank, d.terms, d.tokens);
     let mut h = vec![0.0f32; n * r];
     matmul(
         n,
@@ -159,30 +333,34 @@ pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<
         d.d_in,
         &mut h,
         false,
-        row_major(x, d.d_in),
-        row_major(a, r),
+        row_major(inp.x, d.d_in),
+        row_major(inp.a, r),
     );
-    let mut hk = vec![0.0f32; n * kr];
     let isa = isa();
-    match isa {
-        // SAFETY: the CPU has the feature (checked by `isa()`).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { scale_rows_avx512(d, &h, c, &mut hk) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { scale_rows_avx2(d, &h, c, &mut hk) },
-        Isa::Base => scale_rows_body(d, &h, c, &mut hk),
-    };
     let mut out = vec![0.0f32; n * d.d_out];
-    matmul(
-        n,
-        d.d_out,
-        kr,
-        &mut out,
-        false,
-        row_major(&hk, kr),
-        row_major(b, d.d_out),
-    );
-    (out, tape.then_some(DeltaTape { h, hk }))
+    let per = samples_per_task(d.batch);
+    out.par_chunks_mut(per * t * d.d_out)
+        .zip(h.par_chunks(per * t * r))
+        .enumerate()
+        .for_each(|(task, (out, h))| {
+            let mut bt = vec![0.0f32; d.factor_len()];
+            for (i, (hs, os)) in h
+                .chunks_exact(t * r)
+                .zip(out.chunks_exact_mut(t * d.d_out))
+                .enumerate()
+            {
+                let s = task * per + i;
+                combine(isa, &inp.c[s * k..(s + 1) * k], inp.b, &mut bt);
+                small_gemm(isa, (t, d.d_out, r), hs, (r, 1), &bt, d.d_out, os, d.d_out);
+            }
+        });
+    (
+        out,
+        tape.then_some(DeltaTape {
+            h,
+            stacked_hk: None,
+        }),
+    )
 }
 
 /// Gradients of `Σ dout ⊙ out` (only those in `need`).
@@ -193,62 +371,110 @@ pub fn backward(
     dout: &[f32],
     need: Needed,
 ) -> DeltaGrads {
-    let DeltaInputs { x, a, b, c } = inp;
-    let (n, r, k, kr) = (d.rows(), d.rank, d.terms, d.kr());
-    assert_eq!(dout.len(), n * d.d_out, "phaselora delta: dout");
-    let mut g = DeltaGrads::default();
-    if need[2] {
-        // dB = hkᵀ dout
-        let mut db = vec![0.0f32; kr * d.d_out];
-        matmul(
-            kr,
-            d.d_out,
-            n,
-            &mut db,
-            false,
-            transposed(&tape.hk, kr),
-            row_major(dout, d.d_out),
-        );
-        g.b = Some(db);
-    }
-    if !(need[0] || need[1] || need[3]) {
-        return g;
-    }
-    // dhk = dout Bᵀ
-    let mut dhk = vec![0.0f32; n * kr];
-    matmul(
-        n,
-        kr,
-        d.d_out,
-        &mut dhk,
-        false,
-        row_major(dout, d.d_out),
-        transposed(b, d.d_out),
-    );
-    if need[3] {
-        let mut dc = vec![0.0f32; d.batch * k];
-        let isa = isa();
-        match isa {
-            // SAFETY: the CPU has the feature (checked by `isa()`).
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { coefficient_grads_avx512(d, &tape.h, &dhk, &mut dc) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { coefficient_grads_avx2(d, &tape.h, &dhk, &mut dc) },
-            Isa::Base => coefficient_grads_body(d, &tape.h, &dhk, &mut dc),
+    check_inputs(d, &inp);
+    if let Some(hk) = &tape.stacked_hk {
+        let b = inp.b.concat();
+        let si = stacked::StackedInputs {
+            x: inp.x,
+            a: inp.a,
+            b: &b,
+            c: inp.c,
         };
-        g.c = Some(dc);
+        return stacked::backward(d, (&tape.h, hk), si, dout, need);
+    }
+    let (n, r, k, t, m) = (d.rows(), d.rank, d.terms, d.tokens, d.factor_len());
+    assert_eq!(dout.len(), n * d.d_out, "phaselora delta: dout");
+    let isa = isa();
+    let mut g = DeltaGrads::default();
+    if need[2] || need[3] {
+        // G_s = h_sᵀ dout_s, [r, d_out] per sample, and dc[s, j] = <G_s, B_j>.
+        let (mut gs, mut dc) = (vec![0.0f32; d.batch * m], vec![0.0f32; d.batch * k]);
+        let per = samples_per_task(d.batch);
+        gs.par_chunks_mut(per * m)
+            .zip(dc.par_chunks_mut(per * k))
+            .zip(tape.h.par_chunks(per * t * r))
+            .zip(dout.par_chunks(per * t * d.d_out))
+            .for_each(|(((gs, dc), h), dout)| {
+                let rows = h.chunks_exact(t * r).zip(dout.chunks_exact(t * d.d_out));
+                for ((hs, ds), (gs, dcs)) in
+                    rows.zip(gs.chunks_exact_mut(m).zip(dc.chunks_exact_mut(k)))
+                {
+                    small_gemm(isa, (r, d.d_out, t), hs, (1, r), ds, d.d_out, gs, d.d_out);
+                    if need[3] {
+                        for (o, bj) in dcs.iter_mut().zip(inp.b) {
+                            *o = dot(isa, gs, bj);
+                        }
+                    }
+                }
+            });
+        if need[3] {
+            g.c = Some(dc);
+        }
+        if need[2] {
+            // dB_j = Σ_s c[s, j] G_s: [k, r d_out] = cᵀ [batch, r d_out], by column blocks.
+            let mut db = vec![0.0f32; k * m];
+            let cols = column_block(m);
+            let blocks: Vec<(usize, Vec<f32>)> = (0..m.div_ceil(cols))
+                .into_par_iter()
+                .map(|blk| {
+                    let (j0, w) = (blk * cols, cols.min(m - blk * cols));
+                    let mut part = vec![0.0f32; k * w];
+                    small_gemm(
+                        isa,
+                        (k, w, d.batch),
+                        inp.c,
+                        (1, k),
+                        &gs[j0..],
+                        m,
+                        &mut part,
+                        w,
+                    );
+                    (j0, part)
+                })
+                .collect();
+            for (j0, part) in blocks {
+                let w = part.len() / k;
+                for (row, p) in db.chunks_exact_mut(m).zip(part.chunks_exact(w)) {
+                    row[j0..j0 + w].copy_from_slice(p);
+                }
+            }
+            g.b = Some(db);
+        }
     }
     if need[0] || need[1] {
+        // dh_s = dout_s B_t(s)ᵀ, with B_t(s)ᵀ = Σ_j c[s, j] B_jᵀ combined from the factors
+        // transposed once, `[d_out, r]`.
+        let bts: Vec<Vec<f32>> = inp
+            .b
+            .iter()
+            .map(|bj| {
+                let mut tr = vec![0.0f32; m];
+                for (q, row) in bj.chunks_exact(d.d_out).enumerate() {
+                    for (o, &v) in row.iter().enumerate() {
+                        tr[o * r + q] = v;
+                    }
+                }
+                tr
+            })
+            .collect();
+        let bts: Vec<&[f32]> = bts.iter().map(Vec::as_slice).collect();
         let mut dh = vec![0.0f32; n * r];
-        let isa = isa();
-        match isa {
-            // SAFETY: the CPU has the feature (checked by `isa()`).
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { unscale_rows_avx512(d, &dhk, c, &mut dh) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { unscale_rows_avx2(d, &dhk, c, &mut dh) },
-            Isa::Base => unscale_rows_body(d, &dhk, c, &mut dh),
-        };
+        let per = samples_per_task(d.batch);
+        dh.par_chunks_mut(per * t * r)
+            .zip(dout.par_chunks(per * t * d.d_out))
+            .enumerate()
+            .for_each(|(task, (dh, dout))| {
+                let mut btt = vec![0.0f32; m];
+                for (i, (ds, dhs)) in dout
+                    .chunks_exact(t * d.d_out)
+                    .zip(dh.chunks_exact_mut(t * r))
+                    .enumerate()
+                {
+                    let s = task * per + i;
+                    combine(isa, &inp.c[s * k..(s + 1) * k], &bts, &mut btt);
+                    small_gemm(isa, (t, r, d.d_out), ds, (d.d_out, 1), &btt, r, dhs, r);
+                }
+            });
         if need[1] {
             // dA = xᵀ dh
             let mut da = vec![0.0f32; d.d_in * r];
@@ -258,7 +484,7 @@ pub fn backward(
                 n,
                 &mut da,
                 false,
-                transposed(x, d.d_in),
+                transposed(inp.x, d.d_in),
                 row_major(&dh, r),
             );
             g.a = Some(da);
@@ -273,12 +499,39 @@ pub fn backward(
                 &mut dx,
                 false,
                 row_major(&dh, r),
-                transposed(a, r),
+                transposed(inp.a, r),
             );
             g.x = Some(dx);
         }
     }
     g
+}
+
+/// Samples per parallel task of the per-sample loops: the batch in two halves (the two CPUs of
+/// the machine this was tuned on; a sample's results never depend on the split), or the whole
+/// batch on a thread that runs its kernels serially or in [`KernelMode::PerSampleSerial`].
+fn samples_per_task(batch: usize) -> usize {
+    if !split_enabled() {
+        batch.max(1)
+    } else {
+        batch.div_ceil(2).max(1)
+    }
+}
+
+/// Columns per parallel task of the `dB` reduction (each element's sum over the samples is the
+/// same chain whatever the split).
+fn column_block(m: usize) -> usize {
+    if !split_enabled() {
+        m.max(1)
+    } else {
+        m.div_ceil(2).max(1)
+    }
+}
+
+/// Whether the per-sample loops are split over threads: [`KernelMode::PerSample`], unless this
+/// thread runs its kernels serially (results are the same either way).
+fn split_enabled() -> bool {
+    mode() == KernelMode::PerSample && !crate::kernels::serial_kernels()
 }
 
 #[cfg(test)]
