@@ -1,7 +1,8 @@
 //! Dev aid (not a benchmark): forward + backward time of one adapted action-expert projection
 //! (batch 32 x 10 tokens, 64 -> 128, rank 16) per formulation: dense, LoRA, PhaseLoRA stacked
 //! as composed ops, the fused PhaseLoRA op, and a per-sample `B_t`; then the fused host kernel
-//! alone. `cargo run --release -p phaselora-policy --example adapter_bench`.
+//! alone, per formulation (`-- --kernel-only`: only that). `cargo run --release -p
+//! phaselora-policy --example adapter_bench`.
 use burn::tensor::module::linear;
 use burn::tensor::{Device, Tensor};
 use phaselora_policy::util::model_io::host_vec;
@@ -82,6 +83,9 @@ fn main() {
         ),
     ];
     kernel_only();
+    if std::env::args().any(|a| a == "--kernel-only") {
+        return;
+    }
     for round in 0..2 {
         for (name, f) in &variants {
             let (mut fw, mut bw) = (vec![], vec![]);
@@ -103,9 +107,14 @@ fn main() {
     }
 }
 
+/// The fused host kernel alone at the expert's 64 -> 128 shape, per formulation
+/// (`KernelMode`), forward and backward: median and minimum over 300 calls (the minimum is the
+/// least disturbed by other load on a shared host).
 #[allow(dead_code)]
 pub fn kernel_only() {
-    use phaselora_policy::kernels::phaselora_kernel::{DeltaDims, DeltaInputs, backward, forward};
+    use phaselora_policy::kernels::phaselora_kernel::{
+        DeltaDims, DeltaInputs, KernelMode, backward, forward, set_mode,
+    };
     let d = DeltaDims {
         batch: 32,
         tokens: 10,
@@ -127,34 +136,36 @@ pub fn kernel_only() {
         f(320 * 128),
     );
     let b: Vec<&[f32]> = b.chunks_exact(16 * 128).collect();
-    let (mut fw, mut bw) = (vec![], vec![]);
-    for _ in 0..200 {
-        let t0 = Instant::now();
-        let (_, tape) = forward(
-            d,
-            DeltaInputs {
-                x: &x,
-                a: &a,
-                b: &b,
-                c: &c,
-            },
-            true,
+    let inp = DeltaInputs {
+        x: &x,
+        a: &a,
+        b: &b,
+        c: &c,
+    };
+    let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    for mode in [
+        KernelMode::Stacked,
+        KernelMode::PerSample,
+        KernelMode::Stacked,
+        KernelMode::PerSample,
+    ] {
+        set_mode(mode);
+        let (mut fw, mut bw) = (vec![], vec![]);
+        for _ in 0..300 {
+            let t0 = Instant::now();
+            let (_, tape) = forward(d, inp, true);
+            fw.push(t0.elapsed().as_secs_f64() * 1e6);
+            let t0 = Instant::now();
+            let _ = backward(d, &tape.unwrap(), inp, &dout, [true; 4]);
+            bw.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        println!(
+            "kernel {mode:<16?} fwd median {:6.1} min {:6.1} us, bwd median {:6.1} min {:6.1} us",
+            med(fw.clone()),
+            min(&fw),
+            med(bw.clone()),
+            min(&bw)
         );
-        fw.push(t0.elapsed().as_secs_f64() * 1e6);
-        let t0 = Instant::now();
-        let _ = backward(
-            d,
-            &tape.unwrap(),
-            DeltaInputs {
-                x: &x,
-                a: &a,
-                b: &b,
-                c: &c,
-            },
-            &dout,
-            [true; 4],
-        );
-        bw.push(t0.elapsed().as_secs_f64() * 1e6);
     }
-    println!("kernel only  fwd {:7.1} us bwd {:7.1} us", med(fw), med(bw));
+    set_mode(KernelMode::PerSample);
 }

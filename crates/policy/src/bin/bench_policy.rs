@@ -43,8 +43,7 @@ struct Args {
     /// instead of beside it (`PHASELORA_ROUTER_OVERLAP=0` for one variant, timed in the same rounds);
     /// `<adapter>:dense_router_input` (after any `:no_overlap`) runs the router's GRU input side
     /// on its dense path instead of the factored one; `<adapter>:stacked_kernel` (last) runs the
-    /// fused PhaseLoRA op's earlier stacked formulation, `<adapter>:serial_kernel` its per-sample
-    /// one without the split over two threads.
+    /// fused PhaseLoRA op's earlier stacked formulation.
     #[arg(long)]
     adapters: Option<String>,
     /// Prefix / expert ranks.
@@ -136,15 +135,11 @@ fn main() -> Result<()> {
         // same rounds as the default.
         // `<adapter>:dense_router_input`: the router's input side on its dense path
         // (`kernels::gru_kernel::input::set_dense_only`) instead of the factored one.
-        // `<adapter>:stacked_kernel` / `<adapter>:serial_kernel` (last suffix): the fused
-        // PhaseLoRA op's earlier stacked formulation, or the per-sample one on the calling
-        // thread only (`kernels::phaselora_kernel::set_mode`).
-        let (kind_name, kernel_mode) = if let Some(k) = name.strip_suffix(":stacked_kernel") {
-            (k, KernelMode::Stacked)
-        } else if let Some(k) = name.strip_suffix(":serial_kernel") {
-            (k, KernelMode::PerSampleSerial)
-        } else {
-            (name.as_str(), KernelMode::PerSample)
+        // `<adapter>:stacked_kernel` (last suffix): the fused PhaseLoRA op's earlier stacked
+        // formulation (`kernels::phaselora_kernel::set_mode`).
+        let (kind_name, kernel_mode) = match name.strip_suffix(":stacked_kernel") {
+            Some(k) => (k, KernelMode::Stacked),
+            None => (name.as_str(), KernelMode::PerSample),
         };
         let (kind_name, dense_input) = match kind_name.strip_suffix(":dense_router_input") {
             Some(k) => (k, true),

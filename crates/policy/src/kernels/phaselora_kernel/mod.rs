@@ -18,7 +18,6 @@
 
 use crate::kernels::host_gemm::{View, matmul};
 use crate::kernels::simd::{Isa, isa, simd_dispatch};
-use rayon::prelude::*;
 
 /// Shapes of one fused PhaseLoRA delta.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,10 +58,8 @@ pub struct DeltaTape {
 /// equal LoRA bit for bit with zero descriptor factors).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum KernelMode {
-    /// Per-sample `B_t(s)`, the batch split over two threads (default).
+    /// Per-sample `B_t(s)` (default).
     PerSample,
-    /// Per-sample `B_t(s)` on the calling thread only (same bits as [`KernelMode::PerSample`]).
-    PerSampleSerial,
     /// The earlier stacked product of inner size `k r` ([`stacked`]).
     Stacked,
 }
@@ -74,8 +71,7 @@ static MODE: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 pub fn set_mode(mode: KernelMode) {
     let v = match mode {
         KernelMode::PerSample => 0,
-        KernelMode::PerSampleSerial => 1,
-        KernelMode::Stacked => 2,
+        KernelMode::Stacked => 1,
     };
     MODE.store(v, std::sync::atomic::Ordering::Relaxed);
 }
@@ -83,8 +79,7 @@ pub fn set_mode(mode: KernelMode) {
 /// The formulation set by [`set_mode`].
 pub fn mode() -> KernelMode {
     match MODE.load(std::sync::atomic::Ordering::Relaxed) {
-        1 => KernelMode::PerSampleSerial,
-        2 => KernelMode::Stacked,
+        1 => KernelMode::Stacked,
         _ => KernelMode::PerSample,
     }
 }
@@ -338,22 +333,15 @@ pub fn forward(d: DeltaDims, inp: DeltaInputs, tape: bool) -> (Vec<f32>, Option<
     );
     let isa = isa();
     let mut out = vec![0.0f32; n * d.d_out];
-    let per = samples_per_task(d.batch);
-    out.par_chunks_mut(per * t * d.d_out)
-        .zip(h.par_chunks(per * t * r))
+    let mut bt = vec![0.0f32; d.factor_len()];
+    for (s, (hs, os)) in h
+        .chunks_exact(t * r)
+        .zip(out.chunks_exact_mut(t * d.d_out))
         .enumerate()
-        .for_each(|(task, (out, h))| {
-            let mut bt = vec![0.0f32; d.factor_len()];
-            for (i, (hs, os)) in h
-                .chunks_exact(t * r)
-                .zip(out.chunks_exact_mut(t * d.d_out))
-                .enumerate()
-            {
-                let s = task * per + i;
-                combine(isa, &inp.c[s * k..(s + 1) * k], inp.b, &mut bt);
-                small_gemm(isa, (t, d.d_out, r), hs, (r, 1), &bt, d.d_out, os, d.d_out);
-            }
-        });
+    {
+        combine(isa, &inp.c[s * k..(s + 1) * k], inp.b, &mut bt);
+        small_gemm(isa, (t, d.d_out, r), hs, (r, 1), &bt, d.d_out, os, d.d_out);
+    }
     (
         out,
         tape.then_some(DeltaTape {
@@ -387,57 +375,28 @@ pub fn backward(
     let isa = isa();
     let mut g = DeltaGrads::default();
     if need[2] || need[3] {
-        // G_s = h_sᵀ dout_s, [r, d_out] per sample, and dc[s, j] = <G_s, B_j>.
-        let (mut gs, mut dc) = (vec![0.0f32; d.batch * m], vec![0.0f32; d.batch * k]);
-        let per = samples_per_task(d.batch);
-        gs.par_chunks_mut(per * m)
-            .zip(dc.par_chunks_mut(per * k))
-            .zip(tape.h.par_chunks(per * t * r))
-            .zip(dout.par_chunks(per * t * d.d_out))
-            .for_each(|(((gs, dc), h), dout)| {
-                let rows = h.chunks_exact(t * r).zip(dout.chunks_exact(t * d.d_out));
-                for ((hs, ds), (gs, dcs)) in
-                    rows.zip(gs.chunks_exact_mut(m).zip(dc.chunks_exact_mut(k)))
-                {
-                    small_gemm(isa, (r, d.d_out, t), hs, (1, r), ds, d.d_out, gs, d.d_out);
-                    if need[3] {
-                        for (o, bj) in dcs.iter_mut().zip(inp.b) {
-                            *o = dot(isa, gs, bj);
-                        }
-                    }
+        // Per sample: G_s = h_sᵀ dout_s ([r, d_out]) and dc[s, j] = <G_s, B_j>.
+        let mut gs = vec![0.0f32; d.batch * m];
+        let mut dc = vec![0.0f32; d.batch * k];
+        let rows = tape
+            .h
+            .chunks_exact(t * r)
+            .zip(dout.chunks_exact(t * d.d_out));
+        for ((hs, ds), (gs, dcs)) in rows.zip(gs.chunks_exact_mut(m).zip(dc.chunks_exact_mut(k))) {
+            small_gemm(isa, (r, d.d_out, t), hs, (1, r), ds, d.d_out, gs, d.d_out);
+            if need[3] {
+                for (o, bj) in dcs.iter_mut().zip(inp.b) {
+                    *o = dot(isa, gs, bj);
                 }
-            });
+            }
+        }
         if need[3] {
             g.c = Some(dc);
         }
         if need[2] {
-            // dB_j = Σ_s c[s, j] G_s: [k, r d_out] = cᵀ [batch, r d_out], by column blocks.
+            // dB_j = Σ_s c[s, j] G_s: [k, r d_out] = cᵀ [batch, r d_out].
             let mut db = vec![0.0f32; k * m];
-            let cols = column_block(m);
-            let blocks: Vec<(usize, Vec<f32>)> = (0..m.div_ceil(cols))
-                .into_par_iter()
-                .map(|blk| {
-                    let (j0, w) = (blk * cols, cols.min(m - blk * cols));
-                    let mut part = vec![0.0f32; k * w];
-                    small_gemm(
-                        isa,
-                        (k, w, d.batch),
-                        inp.c,
-                        (1, k),
-                        &gs[j0..],
-                        m,
-                        &mut part,
-                        w,
-                    );
-                    (j0, part)
-                })
-                .collect();
-            for (j0, part) in blocks {
-                let w = part.len() / k;
-                for (row, p) in db.chunks_exact_mut(m).zip(part.chunks_exact(w)) {
-                    row[j0..j0 + w].copy_from_slice(p);
-                }
-            }
+            small_gemm(isa, (k, m, d.batch), inp.c, (1, k), &gs, m, &mut db, m);
             g.b = Some(db);
         }
     }
@@ -459,22 +418,15 @@ pub fn backward(
             .collect();
         let bts: Vec<&[f32]> = bts.iter().map(Vec::as_slice).collect();
         let mut dh = vec![0.0f32; n * r];
-        let per = samples_per_task(d.batch);
-        dh.par_chunks_mut(per * t * r)
-            .zip(dout.par_chunks(per * t * d.d_out))
+        let mut btt = vec![0.0f32; m];
+        for (s, (ds, dhs)) in dout
+            .chunks_exact(t * d.d_out)
+            .zip(dh.chunks_exact_mut(t * r))
             .enumerate()
-            .for_each(|(task, (dh, dout))| {
-                let mut btt = vec![0.0f32; m];
-                for (i, (ds, dhs)) in dout
-                    .chunks_exact(t * d.d_out)
-                    .zip(dh.chunks_exact_mut(t * r))
-                    .enumerate()
-                {
-                    let s = task * per + i;
-                    combine(isa, &inp.c[s * k..(s + 1) * k], &bts, &mut btt);
-                    small_gemm(isa, (t, r, d.d_out), ds, (d.d_out, 1), &btt, r, dhs, r);
-                }
-            });
+        {
+            combine(isa, &inp.c[s * k..(s + 1) * k], &bts, &mut btt);
+            small_gemm(isa, (t, r, d.d_out), ds, (d.d_out, 1), &btt, r, dhs, r);
+        }
         if need[1] {
             // dA = xᵀ dh
             let mut da = vec![0.0f32; d.d_in * r];
@@ -505,33 +457,6 @@ pub fn backward(
         }
     }
     g
-}
-
-/// Samples per parallel task of the per-sample loops: the batch in two halves (the two CPUs of
-/// the machine this was tuned on; a sample's results never depend on the split), or the whole
-/// batch on a thread that runs its kernels serially or in [`KernelMode::PerSampleSerial`].
-fn samples_per_task(batch: usize) -> usize {
-    if !split_enabled() {
-        batch.max(1)
-    } else {
-        batch.div_ceil(2).max(1)
-    }
-}
-
-/// Columns per parallel task of the `dB` reduction (each element's sum over the samples is the
-/// same chain whatever the split).
-fn column_block(m: usize) -> usize {
-    if !split_enabled() {
-        m.max(1)
-    } else {
-        m.div_ceil(2).max(1)
-    }
-}
-
-/// Whether the per-sample loops are split over threads: [`KernelMode::PerSample`], unless this
-/// thread runs its kernels serially (results are the same either way).
-fn split_enabled() -> bool {
-    mode() == KernelMode::PerSample && !crate::kernels::serial_kernels()
 }
 
 #[cfg(test)]
