@@ -2,10 +2,11 @@
 //!
 //! One shared right factor `A` per layer; B0 follows LoRA init (zero, with `A ~ N(0, 0.01²)`) and
 //! `B_P = B_E = B_PE = 0`, so a fresh layer is exactly LoRA. One (P̂, Ê) pair per sample is shared
-//! by all layers, tokens and denoising steps. The forward never materialises `B_t`: it scales the
-//! rank-`r` activations `h = xA` by `[1, c_P, c_E, c_PE]` and multiplies once by the stacked
-//! factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`): one fused op on the CPU backend
-//! ([`crate::kernels::phaselora_op`]), composed tensor ops elsewhere.
+//! by all layers, tokens and denoising steps. The composed forward (GPU devices) never
+//! materialises `B_t`: it scales the rank-`r` activations `h = xA` by `[1, c_P, c_E, c_PE]` and
+//! multiplies once by the stacked factors `[B0; B_P; B_E; B_PE]` (an inner size of `4r`). On the
+//! CPU backend one fused op ([`crate::kernels::phaselora_op`]) computes the same per sample with
+//! `B_t(s)` formed once per sample (fewer multiply-adds, same LoRA equality).
 
 use super::Route;
 use crate::util::rng::SeededRng;

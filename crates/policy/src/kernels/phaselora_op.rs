@@ -3,9 +3,10 @@
 //!
 //! Composed, one adapted layer records ~8 autodiff ops (two products, the coefficient broadcast,
 //! reshapes, the concatenation) and moves the `[n, k r]` scaled activations through the graph;
-//! this op records one. It is a Burn backend extension implemented for `Flex` and
-//! `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None` and the
-//! adapter runs the composed ops.
+//! this op records one. Its inputs are read in place from the flex tensors' storage (no host
+//! copies; the backward keeps their handles). It is a Burn backend extension implemented for
+//! `Flex` and `Autodiff<Flex>`; on other devices (`cuda`, `wgpu`) [`fused_delta`] returns `None`
+//! and the adapter runs the composed ops.
 
 use crate::kernels::flex_io::from_host;
 use crate::kernels::phaselora_kernel::{self, DeltaDims, DeltaInputs, DeltaTape};
