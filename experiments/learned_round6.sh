@@ -58,16 +58,7 @@ bin=target/release
 target_scene=scenes/piper_red_cube.toml
 mkdir -p "$OUT" "$DEMOS"
 . experiments/lib/stages.sh # (the script has cd-ed to the repository root)
-evaluate() { # name, policy ("" = the scripted expert), episodes, first seed, extra rollout args
-  local f=$OUT/$1.jsonl
-  if [ ! -f "$f" ]; then
-    local p=()
-    [ -n "$2" ] && p=(--policy "$2")
-    timed "$1" $bin/rollout --scene "$target_scene" --episodes "$3" --seed "$4" "${p[@]}" "${@:5}" --json > "$f.tmp"
-    grep '^{' "$f.tmp" > "$f"; rm "$f.tmp"
-  fi
-  echo "$1: $(grep -c '"success":true' "$f")/$3"
-}
+evaluate() { evaluate_target "$@"; } # (experiments/lib/stages.sh)
 wanted() { [ -z "$COLLECT_ONLY" ] || [[ " $COLLECT_ONLY " == *" $1 "* ]]; }
 collect_scene() { # part, dataset folder, then collect args (skipped once the folder exists)
   wanted "$1" || return 0

@@ -20,3 +20,15 @@ stage() { # name, then the train arguments
   touch "$dir/DONE"
 }
 scene_of() { case $1 in spatial) echo scenes/libero_spatial_0.toml;; piper) echo scenes/piper_red_cube.toml;; esac; }
+# evaluate_target NAME POLICY EPISODES SEED [ROLLOUT-ARGS...]: `rollout --json` of POLICY ("" = the
+# scripted expert) on $target_scene into $OUT/NAME.jsonl (skipped once it exists); prints k/n.
+evaluate_target() { # name, policy ("" = the scripted expert), episodes, first seed, extra rollout args
+  local f=$OUT/$1.jsonl
+  if [ ! -f "$f" ]; then
+    local p=()
+    [ -n "$2" ] && p=(--policy "$2")
+    timed "$1" $bin/rollout --scene "$target_scene" --episodes "$3" --seed "$4" "${p[@]}" "${@:5}" --json > "$f.tmp"
+    grep '^{' "$f.tmp" > "$f"; rm "$f.tmp"
+  fi
+  echo "$1: $(grep -c '"success":true' "$f")/$3"
+}
