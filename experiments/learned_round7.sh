@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Issue 11, round 7: the round-6 leave-target-out base, trained longer. Round 6's base (4000
-# steps on 502 episodes, ~1.7 epochs) ended at flow loss 0.088 with the loss still falling (round
+# steps on 502 episodes) ended at flow loss 0.088 (mean of its last 100 steps; 0.087-0.089 over the
+# last 600, at the end of its cosine; round
 # 4's base, 4000 steps on 217 episodes: 0.054), and its LoRA fine-tune solved 25/50 held-out
 # red-cube episodes, failing mostly at the placement. Here round 6's pretraining is continued
 # from its last checkpoint (`train --resume`: weights, EMA, AdamW moments and RNG restored) to
 # PRE_STEPS. On resume only the stopping point changes, so the cosine schedule is re-evaluated
-# on the longer horizon: at step 4000 of 8000 the LR steps back up from 5e-5 to ~2.8e-4 and
-# decays to 5e-5 again at step 8000 (a warm restart). The pretraining set is round 6's
-# (runs/demos/r6/pretrain: no piper_red_cube episode; checked again below).
+# on the longer horizon: at step 4000 the LR steps back up from 5e-5 to ~2.7e-4 and decays to
+# 5e-5 again at PRE_STEPS (a warm restart; see PRE_FIRST below for the one change of horizon
+# made while it ran). The pretraining set is round 6's (runs/demos/r6/pretrain: no
+# piper_red_cube episode; checked again below).
 #
 # Then: the base alone (BASE_EPISODES held-out episodes), and round 6's LoRA fine-tune on the 50
 # red-cube demonstrations (seeds 5000-5049, `--norm-stats merge`) in VARIANTS, each on the 50
@@ -15,7 +17,8 @@
 # evaluation-time temporal ensembling (TE_VARIANTS; `r6lora` = round 6's committed LoRA).
 #
 # Variants: `lora` (round 6's: vlm_rank 8, expert_rank 16), `lora_r2x` (ranks 16 / 32),
-# `patch` (+ --also-train patch_embed); a suffix `_sN` sets the training seed N (default 0).
+# `patch` (+ --also-train patch_embed); a suffix `_sN` sets the training seed N (default 0), a
+# prefix `r6base_` fine-tunes round 6's base instead of this round's (e.g. `r6base_lora_r2x`).
 #
 # Round 6's base and data are reused when present (runs/learned/r6/pretrain/checkpoint with its
 # optimizer state, runs/demos/r6/pretrain, runs/demos/piper_clean); otherwise round 6's script
@@ -24,7 +27,7 @@
 # + one fine-tune. Resumable: finished stages are skipped, an interrupted training continues
 # from its last checkpoint.
 #
-#   OUT=runs/learned/r7 PRE_STEPS=8000 FT_STEPS=1500 VARIANTS="lora lora_r2x" experiments/learned_round7.sh
+#   OUT=runs/learned/r7 PRE_STEPS=6000 FT_STEPS=1500 VARIANTS="lora r6base_lora_r2x" experiments/learned_round7.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/learned/r7}
@@ -32,18 +35,19 @@ R6=${R6:-runs/learned/r6}                 # round 6's folder (its committed LoRA
 R6_BASE=${R6_BASE:-$R6}                   # where round 6's pretraining checkpoint lives
 PRE_DATA=${PRE_DATA:-runs/demos/r6/pretrain}
 FT_DATA=${FT_DATA:-runs/demos/piper_clean}
-PRE_STEPS=${PRE_STEPS:-8000}
+PRE_STEPS=${PRE_STEPS:-6000}
 FT_STEPS=${FT_STEPS:-1500}
 EVAL_EPISODES=${EVAL_EPISODES:-50}
 BASE_EPISODES=${BASE_EPISODES:-20}
 OWN_EPISODES=${OWN_EPISODES:-20}
-VARIANTS=${VARIANTS:-lora lora_r2x}
+VARIANTS=${VARIANTS:-lora r6base_lora_r2x}
 TE_VARIANTS=${TE_VARIANTS:-}              # e.g. "r6lora lora": + --temporal-ensemble $TE_M
 TE_M=${TE_M:-0.1}
 PRE_FLAGS=${PRE_FLAGS:---image-size 64 --patch-size 16 --resize-with-pad}
 TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0}
 STOP_AFTER=${STOP_AFTER:-}                # "pretrain": stop after the pretraining
 BASE_EVAL=${BASE_EVAL:-1}                 # 0: skip the base's evaluation (a second instance)
+PRETRAIN=${PRETRAIN:-1}                   # 0: no pretraining (r6base_ variants only)
 R6_RERUN=${R6_RERUN:-1}                   # 0: skip re-evaluating round 6's committed LoRA
 bin=target/release
 target_scene=scenes/piper_red_cube.toml
@@ -76,13 +80,44 @@ if grep -l '"task_id": "piper_red_cube"' "$PRE_DATA"/ep_*/episode.json | grep -q
 fi
 
 # 1. Continue round 6's pretraining to PRE_STEPS (a copy, so that round 6's folder stays as it was).
+# PRETRAIN=0 skips this part and the base's evaluation: for a second instance that only
+# fine-tunes round 6's base (`r6base_` variants) while the first one pretrains.
+if [ "$PRETRAIN" = 1 ]; then
 if [ ! -d "$OUT/pretrain" ]; then
   rm -rf "$OUT/pretrain.tmp"; cp -r "$R6_BASE/pretrain" "$OUT/pretrain.tmp"; rm -f "$OUT/pretrain.tmp/DONE"
   mv "$OUT/pretrain.tmp" "$OUT/pretrain"
 fi
-stage pretrain pretrain --data "$PRE_DATA" --preset small $PRE_FLAGS --steps "$PRE_STEPS" --lr 5e-4 \
-    --warmup 200 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS
-[ "$BASE_EVAL" = 1 ] && evaluate_target eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES" 100
+pre_args=(--data "$PRE_DATA" --preset small $PRE_FLAGS --lr 5e-4 --warmup 200 --checkpoint-every 250
+    --seed 0 $TRAIN_FLAGS)
+# As run here: first resumed towards an 8000-step horizon and stopped after its step-4750
+# checkpoint (the shared machine was slower than planned), then resumed to PRE_STEPS, so the
+# cosine horizon changes once, at step 4750 (LR 2.2e-4 -> 1.0e-4). `train` has no stop option:
+# the run is stopped once the checkpoint of that step is written (the next step's metrics line
+# comes after the save) and the metrics lines after it are dropped. PRE_FIRST="" runs straight
+# to PRE_STEPS.
+PRE_FIRST=${PRE_FIRST-8000:4750}
+ckpt_step() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["step"])' "$1/checkpoint/train_state.json"; }
+last_step() { tail -1 "$1/metrics.jsonl" | python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["step"])'; }
+stop_after_checkpoint() { # run dir, step, then the train command
+  local dir=$1 at=$2; shift 2
+  "$@" & local pid=$!
+  while kill -0 "$pid" 2>/dev/null; do
+    if [ "$(ckpt_step "$dir")" = "$at" ] && [ "$(last_step "$dir")" -gt "$at" ]; then kill "$pid"; break; fi
+    sleep 1
+  done
+  wait "$pid" || true
+  python3 -c 'import json,sys; p=sys.argv[1]; l=[x for x in open(p) if json.loads(x)["step"] <= int(sys.argv[2])]; open(p, "w").writelines(l)' "$dir/metrics.jsonl" "$at"
+}
+export -f ckpt_step last_step stop_after_checkpoint
+if [ -n "$PRE_FIRST" ] && [ ! -f "$OUT/pretrain/DONE" ] && [ "$(ckpt_step "$OUT/pretrain")" -lt "${PRE_FIRST#*:}" ]; then
+  timed pretrain bash -c 'stop_after_checkpoint "$@"' _ "$OUT/pretrain" "${PRE_FIRST#*:}" \
+      $bin/train pretrain "${pre_args[@]}" --steps "${PRE_FIRST%:*}" --out "$OUT/pretrain" --resume
+fi
+stage pretrain pretrain "${pre_args[@]}" --steps "$PRE_STEPS"
+if [ "$BASE_EVAL" = 1 ]; then
+  evaluate_target eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES" 100
+fi
+fi
 [ "$STOP_AFTER" = pretrain ] && exit 0
 
 # 2. Fine-tunes (round 6's settings unless the variant says otherwise). To use the wall clock,
@@ -91,13 +126,16 @@ stage pretrain pretrain --data "$PRE_DATA" --preset small $PRE_FLAGS --steps "$P
 for v in $VARIANTS; do
   seed=0
   [[ $v =~ _s([0-9]+)$ ]] && seed=${BASH_REMATCH[1]}
-  case ${v%_s[0-9]*} in
+  base=$OUT/pretrain/checkpoint
+  kind=${v%_s[0-9]*}
+  if [[ $kind == r6base_* ]]; then base=$R6_BASE/pretrain/checkpoint; kind=${kind#r6base_}; fi
+  case $kind in
     lora) extra=() ;;
     lora_r2x) extra=(--vlm-rank 16 --expert-rank 32) ;;
     patch) extra=(--also-train patch_embed) ;;
     *) echo "unknown variant $v"; exit 1 ;;
   esac
-  stage "ft_$v" finetune --data "$FT_DATA" --base "$OUT/pretrain/checkpoint" --adapter lora \
+  stage "ft_$v" finetune --data "$FT_DATA" --base "$base" --adapter lora \
       --steps "$FT_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed "$seed" $TRAIN_FLAGS \
       --norm-stats merge "${extra[@]}"
   evaluate_target "eval_${v}_held" "$OUT/ft_$v/checkpoint" "$EVAL_EPISODES" 100
