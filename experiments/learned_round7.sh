@@ -27,7 +27,7 @@
 # + one fine-tune. Resumable: finished stages are skipped, an interrupted training continues
 # from its last checkpoint.
 #
-#   OUT=runs/learned/r7 PRE_STEPS=6000 FT_STEPS=1500 VARIANTS="lora r6base_lora_r2x" experiments/learned_round7.sh
+#   OUT=runs/learned/r7 PRE_STEPS=5500 FT_STEPS=1500 VARIANTS="lora lora_r2x" experiments/learned_round7.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/learned/r7}
@@ -35,13 +35,13 @@ R6=${R6:-runs/learned/r6}                 # round 6's folder (its committed LoRA
 R6_BASE=${R6_BASE:-$R6}                   # where round 6's pretraining checkpoint lives
 PRE_DATA=${PRE_DATA:-runs/demos/r6/pretrain}
 FT_DATA=${FT_DATA:-runs/demos/piper_clean}
-PRE_STEPS=${PRE_STEPS:-6000}
+PRE_STEPS=${PRE_STEPS:-5500}
 FT_STEPS=${FT_STEPS:-1500}
 EVAL_EPISODES=${EVAL_EPISODES:-50}
 BASE_EPISODES=${BASE_EPISODES:-20}
 OWN_EPISODES=${OWN_EPISODES:-20}
-VARIANTS=${VARIANTS:-lora r6base_lora_r2x}
-TE_VARIANTS=${TE_VARIANTS:-}              # e.g. "r6lora lora": + --temporal-ensemble $TE_M
+VARIANTS=${VARIANTS-lora lora_r2x}
+TE_VARIANTS=${TE_VARIANTS-r6lora}            # e.g. "r6lora lora": + --temporal-ensemble $TE_M
 TE_M=${TE_M:-0.1}
 PRE_FLAGS=${PRE_FLAGS:---image-size 64 --patch-size 16 --resize-with-pad}
 TRAIN_FLAGS=${TRAIN_FLAGS:---schedule cosine --ema-decay 0.99 --epoch-shuffle --crop-scale 1.0}
@@ -89,13 +89,14 @@ if [ ! -d "$OUT/pretrain" ]; then
 fi
 pre_args=(--data "$PRE_DATA" --preset small $PRE_FLAGS --lr 5e-4 --warmup 200 --checkpoint-every 250
     --seed 0 $TRAIN_FLAGS)
-# As run here: first resumed towards an 8000-step horizon and stopped after its step-4750
-# checkpoint (the shared machine was slower than planned), then resumed to PRE_STEPS, so the
-# cosine horizon changes once, at step 4750 (LR 2.2e-4 -> 1.0e-4). `train` has no stop option:
-# the run is stopped once the checkpoint of that step is written (the next step's metrics line
+# As run here (the shared machine ran at a third of the planned speed): resumed towards an
+# 8000-step horizon and stopped after its step-4750 checkpoint, resumed towards 6000 and stopped
+# after step 5250, then resumed to PRE_STEPS=5500; so the cosine horizon changed twice (LR
+# 2.2e-4 -> 1.0e-4 at step 4750, 6.8e-5 -> 5.2e-5 at 5250). `train` has no stop option: each
+# part is stopped once the checkpoint of its step is written (the next step's metrics line
 # comes after the save) and the metrics lines after it are dropped. PRE_FIRST="" runs straight
 # to PRE_STEPS.
-PRE_FIRST=${PRE_FIRST-8000:4750}
+PRE_FIRST=${PRE_FIRST-8000:4750 6000:5250}
 ckpt_step() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["step"])' "$1/checkpoint/train_state.json"; }
 last_step() { tail -1 "$1/metrics.jsonl" | python3 -c 'import json,sys; print(json.loads(sys.stdin.read())["step"])'; }
 stop_after_checkpoint() { # run dir, step, then the train command
@@ -109,10 +110,12 @@ stop_after_checkpoint() { # run dir, step, then the train command
   python3 -c 'import json,sys; p=sys.argv[1]; l=[x for x in open(p) if json.loads(x)["step"] <= int(sys.argv[2])]; open(p, "w").writelines(l)' "$dir/metrics.jsonl" "$at"
 }
 export -f ckpt_step last_step stop_after_checkpoint
-if [ -n "$PRE_FIRST" ] && [ ! -f "$OUT/pretrain/DONE" ] && [ "$(ckpt_step "$OUT/pretrain")" -lt "${PRE_FIRST#*:}" ]; then
-  timed pretrain bash -c 'stop_after_checkpoint "$@"' _ "$OUT/pretrain" "${PRE_FIRST#*:}" \
-      $bin/train pretrain "${pre_args[@]}" --steps "${PRE_FIRST%:*}" --out "$OUT/pretrain" --resume
-fi
+for cut in $PRE_FIRST; do # HORIZON:STOP, in order
+  if [ ! -f "$OUT/pretrain/DONE" ] && [ "$(ckpt_step "$OUT/pretrain")" -lt "${cut#*:}" ]; then
+    timed pretrain bash -c 'stop_after_checkpoint "$@"' _ "$OUT/pretrain" "${cut#*:}" \
+        $bin/train pretrain "${pre_args[@]}" --steps "${cut%:*}" --out "$OUT/pretrain" --resume
+  fi
+done
 stage pretrain pretrain "${pre_args[@]}" --steps "$PRE_STEPS"
 if [ "$BASE_EVAL" = 1 ]; then
   evaluate_target eval_base_piper "$OUT/pretrain/checkpoint" "$BASE_EPISODES" 100

@@ -80,21 +80,23 @@ names = sorted(n[3:] for n in os.listdir(r7) if n.startswith("ft_")) if os.path.
 for v in names:
     if not os.path.exists(os.path.join(r7, f"ft_{v}", "DONE")):
         continue  # not run, or a partial run (its CPU-s stay in cpu.tsv)
-    base_v, _, seed = v.partition("_s")
+    r6b = v.startswith("r6base_")
+    base_v, _, seed = v.removeprefix("r6base_").partition("_s")
     label = labels.get(base_v, base_v) + (f", training seed {seed}" if seed else "")
     ft = cpu(r7, f"ft_{v}")
+    base_label, secs = ("round 6 base", (pre6, ft)) if r6b else ("round 7 base", (pre6, pre7, ft))
+    ploss = pre_loss(os.path.join(r6_base, "pretrain"), 4000) if r6b else pre_loss(os.path.join(r7, "pretrain"), steps7)
     for suffix, extra in (("held", ""), ("te0.1_held", ", `--temporal-ensemble 0.1`")):
         h = load(os.path.join(r7, f"eval_{v}_{suffix}.jsonl"))
         if h is None:
             continue
         own = load(os.path.join(r7, f"eval_{v}_own.jsonl")) if suffix == "held" else None
-        rows.append((f"**round 7 base + {label}**{extra} (`r7/ft_{v}`)", cell(own), "-", cell(h), no_lift(h),
-                     near_misses(h), pre_loss(os.path.join(r7, "pretrain"), steps7), flow_tail(os.path.join(r7, f"ft_{v}")),
-                     minutes(pre6, pre7, ft)))
+        rows.append((f"**{base_label} + {label}**{extra} (`r7/ft_{v}`)", cell(own), "-", cell(h), no_lift(h),
+                     near_misses(h), ploss, flow_tail(os.path.join(r7, f"ft_{v}")), minutes(*secs)))
         summary[f"{v}_{suffix}"] = k_of(h)
         if suffix == "held":
             summary[f"{v}_own"] = k_of(own)
-            summary[f"{v}_cpu_s"] = None if None in (pre6, pre7, ft) else pre6 + pre7 + ft
+            summary[f"{v}_cpu_s"] = None if None in secs else sum(secs)
             fm = flow_means(os.path.join(r7, f"ft_{v}"))
             summary[f"{v}_ft_flow"] = None if fm is None else [round(x, 4) for x in fm]
 print("| policy | own fine-tuning layouts 5000-5019 | held-out 100-119 | held-out 100-149 | failures: no lift / lift + misplace | of which misplaced within 3-4 cm | pretraining flow loss (last 100 steps) | fine-tune flow loss (first 50 / last 100 steps) | CPU-minutes (r6 pretrain + continuation + fine-tune) |")
