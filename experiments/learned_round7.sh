@@ -28,6 +28,7 @@
 # from its last checkpoint.
 #
 #   OUT=runs/learned/r7 PRE_STEPS=5500 FT_STEPS=1500 VARIANTS="lora lora_r2x" experiments/learned_round7.sh
+#   OUT=runs/learned/r7 OWN_EPISODES=0 VARIANTS="lora_s1 lora_s2" experiments/learned_round7.sh   # seeds 1, 2
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/learned/r7}
