@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Issue 11, round 7: the round-6 leave-target-out base, trained longer. Round 6's base (4000
-# steps on 502 episodes) ended at flow loss 0.088 (mean of its last 100 steps; 0.087-0.089 over the
-# last 600, at the end of its cosine; round
-# 4's base, 4000 steps on 217 episodes: 0.054), and its LoRA fine-tune solved 25/50 held-out
+# steps on 502 episodes) ended at flow loss 0.088 (mean of its last 100 steps; 0.087-0.089 over
+# its last 600, at the end of its cosine; round 4's base, 4000 steps on 217 episodes: 0.054),
+# and its LoRA fine-tune solved 25/50 held-out
 # red-cube episodes, failing mostly at the placement. Here round 6's pretraining is continued
 # from its last checkpoint (`train --resume`: weights, EMA, AdamW moments and RNG restored) to
 # PRE_STEPS. On resume only the stopping point changes, so the cosine schedule is re-evaluated
