@@ -13,6 +13,13 @@ const PIXELS: f32 = 24.0;
 use phaselora_sim::scene::CameraSpec;
 use phaselora_sim::{RgbImage, World};
 
+/// The proxy threshold is state of the shared renderer: the tests of this file take turns.
+static THRESHOLD: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    THRESHOLD.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Pixels that differ between two images of the same size.
 fn differ(a: &RgbImage, b: &RgbImage) -> usize {
     a.data
@@ -47,6 +54,7 @@ fn camera_above(at: [f32; 3], height: f32) -> CameraSpec {
 
 #[test]
 fn a_bowl_is_a_proxy_when_small_and_its_parts_when_large() {
+    let _turn = exclusive();
     let Some(r) = renderer() else { return };
     let env = imported("libero_spatial");
     let world = env.world().unwrap();
@@ -71,6 +79,7 @@ fn a_bowl_is_a_proxy_when_small_and_its_parts_when_large() {
 
 #[test]
 fn proxies_change_few_pixels_and_nothing_when_off() {
+    let _turn = exclusive();
     let Some(r) = renderer() else { return };
     for suite in [
         "libero_spatial",
@@ -107,6 +116,7 @@ fn proxies_change_few_pixels_and_nothing_when_off() {
 #[test]
 #[ignore]
 fn sweep_proxy_thresholds() {
+    let _turn = exclusive();
     let Some(r) = renderer() else { return };
     for suite in [
         "libero_spatial",
