@@ -203,6 +203,15 @@ impl Renderers {
     pub fn boxed(&self) -> Box<dyn CameraRenderer> {
         Box::new(self.renderer.clone())
     }
+
+    /// Every scene camera of every world, rendered in one submission (the images an env with
+    /// this renderer attached would observe in that state).
+    pub fn render_batch(
+        &self,
+        worlds: &[&phaselora_sim::World],
+    ) -> Result<Vec<phaselora_render::CameraImages>> {
+        Ok(self.renderer.render_batch(worlds)?)
+    }
 }
 
 /// Opens the GPU (or Mesa's software Vulkan driver); the error names the missing driver.

@@ -168,3 +168,47 @@ fn replay_of_init_state_zero_reproduces_the_experts_episode_there() {
     );
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn a_camera_policy_on_parallel_sub_envs_matches_the_serial_run() {
+    // The committed round-6 LoRA checkpoint (two cameras) on Piper task 0: cameras rendered on
+    // demand for the sub-envs that infer, chunks batched; the same records as one at a time.
+    let base = std::env::temp_dir().join(format!("eval_policy_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let ckpt = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/runs/learned/r6/ft_lora/checkpoint"
+    );
+    let run = |envs: &str, out: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_eval"))
+            .args([
+                "--suite",
+                "piper_real",
+                "--tasks",
+                "0",
+                "--trials-per-task",
+                "2",
+            ])
+            .args(["--scenes", concat!(env!("CARGO_MANIFEST_DIR"), "/scenes")])
+            .args(["--policy", ckpt, "--envs", envs])
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("eval runs")
+    };
+    let serial = run("1", &base.join("serial"));
+    if !serial.status.success() {
+        let err = String::from_utf8_lossy(&serial.stderr);
+        assert!(err.contains("Vulkan"), "{err}");
+        eprintln!("SKIPPED: no Vulkan driver for the cameras");
+        return;
+    }
+    assert!(run("2", &base.join("parallel")).status.success());
+    let (a, b) = (
+        records(&base.join("serial")),
+        records(&base.join("parallel")),
+    );
+    assert_eq!(a.len(), 2);
+    assert_eq!(a, b);
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -2,7 +2,9 @@
 //! (LIBERO's wait steps, then the expert or the policy until the goal holds or the step limit)
 //! and takes the next episode of the queue when it finishes. The sub-envs step in parallel; the
 //! expert acts for all of them in parallel; the policy's chunks for every sub-env that needs one
-//! on a step are inferred in one batch (`Policy::infer_batch`).
+//! on a step are inferred in one batch (`Policy::infer_batch`). Cameras are rendered only when a
+//! chunk is inferred (every `--execute` steps, not every step), for all those sub-envs in one
+//! submission: the images are those the env would have observed in that state.
 //!
 //! What an episode does depends only on its task, initial state and seed: sub-envs own their
 //! worlds, the expert is a function of its world, and each episode has its own policy stream.
@@ -103,12 +105,7 @@ pub(crate) fn run(
     let n = setup.envs.max(1).min(queue.len());
     let make_env = |task: usize| -> Result<TabletopEnv> {
         let path = (setup.scene_paths)(task)?;
-        let mut env =
-            TabletopEnv::from_file(&path).with_context(|| format!("loading {}", path.display()))?;
-        if let Some(r) = &setup.renderers {
-            env.set_renderer(r.boxed());
-        }
-        Ok(env)
+        TabletopEnv::from_file(&path).with_context(|| format!("loading {}", path.display()))
     };
     let envs = (0..n)
         .map(|_| make_env(first.task))
@@ -166,7 +163,7 @@ pub(crate) fn run(
             })
             .collect();
         if let Some(p) = policy.as_deref_mut() {
-            refill_chunks(p, &mut running)?;
+            refill_chunks(p, &mut running, &vec, setup.renderers.as_ref())?;
         }
         let mut actions: Vec<Option<[f32; 7]>> = vec![None; n];
         for (i, r) in running.iter_mut().enumerate() {
@@ -254,8 +251,14 @@ fn start_acting(r: &mut Running, setup: &Setup<'_>, policy: Option<&Policy>) -> 
     Ok(())
 }
 
-/// Infers, in one batch, a chunk for every acting episode whose queue is empty.
-fn refill_chunks(policy: &mut Policy, running: &mut [Option<Running>]) -> Result<()> {
+/// Infers, in one batch, a chunk for every acting episode whose queue is empty (after rendering
+/// their cameras in one submission).
+fn refill_chunks(
+    policy: &mut Policy,
+    running: &mut [Option<Running>],
+    vec: &VecEnv<TabletopEnv>,
+    renderers: Option<&Renderers>,
+) -> Result<()> {
     let need: Vec<usize> = running
         .iter()
         .enumerate()
@@ -267,6 +270,15 @@ fn refill_chunks(policy: &mut Policy, running: &mut [Option<Running>]) -> Result
         .collect();
     if need.is_empty() {
         return Ok(());
+    }
+    if let Some(r) = renderers {
+        let worlds: Vec<&World> = need
+            .iter()
+            .map(|&i| vec.envs()[i].world().context("reset before rendering"))
+            .collect::<Result<_>>()?;
+        for (&i, images) in need.iter().zip(r.render_batch(&worlds)?) {
+            running[i].as_mut().expect("running").obs.images = images;
+        }
     }
     let obs: Vec<_> = need
         .iter()
