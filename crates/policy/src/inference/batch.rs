@@ -6,7 +6,8 @@
 //! # let device = burn::tensor::Device::flex();
 //! let mut policy = Policy::load("runs/ft/checkpoint", &device)?;
 //! let mut streams = vec![policy.stream(100), policy.stream(101)]; // one per episode
-//! # let (a, b): (Observation, Observation) = todo!();
+//! # let obs = |i: &str| Observation { images: vec![], state: vec![], instruction: i.into() };
+//! # let (a, b) = (obs("pick up the bowl"), obs("open the drawer"));
 //! let chunks = policy.infer_batch(&mut streams, &[&a, &b])?; // chunks[i] for episode i
 //! # Ok::<(), phaselora_policy::PolicyError>(())
 //! ```
