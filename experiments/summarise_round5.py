@@ -9,43 +9,11 @@ R5_DIR/summary.json."""
 import json, math, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, load, wilson  # noqa: E402
+from learned_tables import cell, cpu, flow_tail, load, wilson, yaw  # noqa: E402
 
 r5 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r5"
 r4 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r4_lto"
 r3 = sys.argv[3] if len(sys.argv) > 3 else "runs/learned/r3"
-
-
-def yaw(rows):
-    if not rows:
-        return "-"
-    v = [r["diagnostics"]["mean_abs_rot_action"][2] for r in rows if r.get("diagnostics")]
-    return f"{sum(v) / len(v):.3f}"
-
-
-def cpu(d, name):
-    p = os.path.join(d, "cpu.tsv")
-    if not os.path.exists(p):
-        return None
-    for line in open(p):
-        f = line.rstrip("\n").split("\t")
-        if f[0] == name:
-            return float(f[1])
-    return None
-
-
-def flow_tail(d):
-    p = os.path.join(d, "metrics.jsonl")
-    if not os.path.exists(p):
-        return "-"
-    last = {}
-    for l in open(p):
-        m = json.loads(l)
-        last[m["step"]] = m["flow"]
-    steps = sorted(last)
-    first = [last[s] for s in steps[:50]]
-    tail = [last[s] for s in steps[-100:]]
-    return f"{sum(first) / len(first):.3f} / {sum(tail) / len(tail):.3f}"
 
 
 def held50(d, name):

@@ -13,6 +13,15 @@ const PIXELS: f32 = 24.0;
 use phaselora_sim::scene::CameraSpec;
 use phaselora_sim::{RgbImage, World};
 
+/// One imported scene per LIBERO suite.
+const SUITES: [&str; 5] = [
+    "libero_spatial",
+    "libero_object",
+    "libero_goal",
+    "libero_10",
+    "libero_90",
+];
+
 /// The proxy threshold is state of the shared renderer: the tests of this file take turns.
 static THRESHOLD: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
@@ -81,13 +90,7 @@ fn a_bowl_is_a_proxy_when_small_and_its_parts_when_large() {
 fn proxies_change_few_pixels_and_nothing_when_off() {
     let _turn = exclusive();
     let Some(r) = renderer() else { return };
-    for suite in [
-        "libero_spatial",
-        "libero_object",
-        "libero_goal",
-        "libero_10",
-        "libero_90",
-    ] {
+    for suite in SUITES {
         let env = imported(suite);
         let world = env.world().unwrap();
         let exact = render(&r, world, 0.0);
@@ -118,13 +121,7 @@ fn proxies_change_few_pixels_and_nothing_when_off() {
 fn sweep_proxy_thresholds() {
     let _turn = exclusive();
     let Some(r) = renderer() else { return };
-    for suite in [
-        "libero_spatial",
-        "libero_object",
-        "libero_goal",
-        "libero_10",
-        "libero_90",
-    ] {
+    for suite in SUITES {
         let env = imported(suite);
         let world = env.world().unwrap();
         let exact = render(&r, world, 0.0);
