@@ -243,6 +243,8 @@ pub fn load_meta(dir: &Path) -> Result<(CheckpointMeta, NormStats, Tokenizer)> {
         // Checkpoints from before `execute_steps` executed 5 steps per chunk (LIBERO's setting).
         p.entry("execute_steps")
             .or_insert(serde_json::Value::from(5));
+        // Checkpoints from before the convolutional stem have none.
+        p.entry("stem_width").or_insert(serde_json::Value::from(0));
     }
     let meta: CheckpointMeta = serde_json::from_value(raw).map_err(|e| PolicyError::Json {
         path: meta_path.clone(),

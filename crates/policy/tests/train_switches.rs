@@ -201,3 +201,46 @@ fn also_train_fine_tunes_the_named_base_parameters_and_resume_keeps_them() {
     let plain = Trainer::finetune(base, cfg, tc(4, 1e-2), &dev).unwrap();
     assert!(trainable(&plain.model).is_empty());
 }
+
+#[test]
+fn a_stem_base_pretrains_saves_loads_and_stays_frozen_under_lora() {
+    let (_d, set) = synth("stem", 2, 8);
+    let dev = Device::flex().autodiff();
+    let mut cfg = tiny(&set);
+    cfg.stem_width = 4;
+    let mut tr = Trainer::pretrain(cfg.clone(), tc(3, 1e-3), &dev).unwrap();
+    let before = param_data(&tr.model);
+    assert!(before.contains_key("image_stem.level1.weight"));
+    for _ in 0..2 {
+        assert!(tr.train_step(&set).unwrap().loss.is_finite());
+    }
+    let after = param_data(&tr.model);
+    let vals = |d: &burn::tensor::TensorData| d.clone().try_to_vec::<f32>().unwrap();
+    for k in ["image_stem.level1.weight", "image_stem.level2.weight"] {
+        assert_ne!(vals(&before[k]), vals(&after[k]), "{k} does not train");
+    }
+    let dir = tmpdir("stem_ckpt");
+    tr.save(&dir.join("ck"), &set.norm, &set.tokenizer).unwrap();
+    let p =
+        phaselora_policy::inference::policy::Policy::load(dir.join("ck"), &Device::flex()).unwrap();
+    assert_eq!(p.cfg.stem_width, 4);
+    // A LoRA fine-tune of that base keeps the stem frozen (it is part of the backbone).
+    let base = tr.model.clone();
+    let ft_cfg = with_adapter(&cfg, AdapterKind::Lora);
+    let mut ft = Trainer::finetune(base, ft_cfg, tc(4, 1e-2), &dev).unwrap();
+    let b = param_data(&ft.model);
+    ft.train_step(&set).unwrap();
+    let a = param_data(&ft.model);
+    assert_eq!(
+        vals(&b["image_stem.level1.weight"]),
+        vals(&a["image_stem.level1.weight"])
+    );
+    // A patch side the stem cannot tile is a config error, not a panic.
+    let mut bad = cfg;
+    bad.patch_size = 4;
+    bad.image_size = 16;
+    let err = Trainer::pretrain(bad, tc(3, 1e-3), &dev)
+        .err()
+        .expect("error");
+    assert!(err.to_string().contains("stem_width"), "{err}");
+}

@@ -85,6 +85,11 @@ enum Cmd {
         /// bilinear stretching (the original path).
         #[arg(long)]
         resize_with_pad: bool,
+        /// Width C of a convolutional hMLP stem before the patch projection (4x4 stride-4
+        /// conv 3->C, GELU, 2x2 stride-2 conv C->2C, GELU; patch side a multiple of 8);
+        /// 0 = none: the linear patch projection (the original setup, default).
+        #[arg(long, default_value_t = 0)]
+        stem_width: usize,
         /// openpi's normalisation of constant dimensions (they un-normalise to ~5e-7, not
         /// exactly their value; see dataset::stats).
         #[arg(long)]
@@ -380,6 +385,7 @@ fn main() -> Result<()> {
             image_size,
             patch_size,
             resize_with_pad,
+            stem_width,
             openpi_constant_dims,
         } => {
             let device = parse_device(&args.device)?.autodiff();
@@ -396,6 +402,7 @@ fn main() -> Result<()> {
             cfg.horizon = horizon;
             cfg.execute_steps = execute_steps;
             cfg.resize_with_pad = resize_with_pad;
+            cfg.stem_width = stem_width;
             if let Some(v) = image_size {
                 cfg.image_size = v;
             }

@@ -28,6 +28,11 @@ pub struct PolicyConfig {
     /// point-sampled bilinear stretching (the original path; see `dataset::image`).
     #[config(default = false)]
     pub resize_with_pad: bool,
+    /// Level-1 width `C` of the convolutional hMLP stem before the patch projection
+    /// (`model::stem`); 0 = none: the linear patch projection alone (the original setup).
+    /// Needs `patch_size` divisible by 8.
+    #[config(default = 0)]
+    pub stem_width: usize,
     /// Text tokens (BOS included).
     #[config(default = 12)]
     pub max_text_len: usize,
@@ -139,6 +144,18 @@ impl PolicyConfig {
         }
         if self.patch_size == 0 || !self.image_size.is_multiple_of(self.patch_size) {
             return Err(PolicyError::config("patch_size", "must divide image_size"));
+        }
+        if self.stem_width > 0 && !self.patch_size.is_multiple_of(super::stem::PATCH_MULTIPLE) {
+            return Err(PolicyError::config(
+                "stem_width",
+                format!(
+                    "the stem tiles a patch with {}x{} blocks: patch_size must be a multiple of {}, got {}",
+                    super::stem::PATCH_MULTIPLE,
+                    super::stem::PATCH_MULTIPLE,
+                    super::stem::PATCH_MULTIPLE,
+                    self.patch_size
+                ),
+            ));
         }
         for (f, v) in [
             ("depth", self.depth),

@@ -4,6 +4,7 @@ pub mod config;
 pub mod descriptors;
 pub mod flow;
 pub mod layers;
+pub mod stem;
 pub mod vla;
 
 pub use config::PolicyConfig;

@@ -5,6 +5,7 @@
 
 use super::config::PolicyConfig;
 use super::layers::{AdaRms, Projections, RmsNorm, attention, dense, posemb_sincos, split_heads};
+use super::stem::PatchStem;
 use crate::adapters::{Adapter, AdapterCtx, ResolvedRanks, Side, param_match};
 use crate::router::{HISTORY_FEATURES, Router};
 use crate::util::rng::SeededRng;
@@ -81,7 +82,9 @@ fn has_aux_loss(l: &PrefixLayer) -> bool {
 /// The policy network.
 #[derive(Module, Debug)]
 pub struct VlaModel {
-    /// Patch projection (the vision encoder's tokeniser).
+    /// Optional convolutional stem before the patch projection (`PolicyConfig::stem_width`).
+    pub image_stem: Option<PatchStem>,
+    /// Patch projection (the vision encoder's tokeniser; after the stem when there is one).
     pub patch_embed: Linear,
     /// Learned positions of image tokens `[cams·patches, d_p]`.
     pub image_pos: Param<Tensor<2>>,
@@ -120,8 +123,20 @@ impl VlaModel {
         let (dp, da, a) = (cfg.prefix_width, cfg.expert_width, cfg.attn_width());
         let n_img = cfg.cameras.len() * cfg.patches_per_camera();
         let patch_dim = 3 * cfg.patch_size * cfg.patch_size;
+        // The stem draws from its own stream (the model stream's draws change only through
+        // `patch_embed`'s input width).
+        let image_stem = (cfg.stem_width > 0).then(|| {
+            let mut sr = SeededRng::derived(seed, "image_stem");
+            PatchStem::new(cfg.patch_size, cfg.stem_width, &mut sr, device)
+        });
+        let embed_in = if cfg.stem_width > 0 {
+            PatchStem::out_dim(cfg.patch_size, cfg.stem_width)
+        } else {
+            patch_dim
+        };
         Self {
-            patch_embed: dense(patch_dim, dp, &mut rng, device),
+            image_stem,
+            patch_embed: dense(embed_in, dp, &mut rng, device),
             image_pos: Param::from_tensor(rng.normal_tensor([n_img, dp], 0.02, device)),
             token_embed: Param::from_tensor(rng.normal_tensor(
                 [cfg.vocab_size, dp],
@@ -240,8 +255,11 @@ impl VlaModel {
         let [b, n_img, _] = input.patches.dims();
         let [_, n_txt] = input.tokens.dims();
         let [_, dp] = self.token_embed.dims();
-        let img = self.patch_embed.forward(input.patches.clone())
-            + self.image_pos.val().reshape([1, n_img, dp]);
+        let patches = match &self.image_stem {
+            Some(stem) => stem.forward(input.patches.clone()),
+            None => input.patches.clone(),
+        };
+        let img = self.patch_embed.forward(patches) + self.image_pos.val().reshape([1, n_img, dp]);
         let ids = input.tokens.clone().reshape([b * n_txt]);
         let txt = self
             .token_embed
