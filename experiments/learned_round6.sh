@@ -43,6 +43,7 @@ FT_DATA=${FT_DATA:-runs/demos/piper_clean}
 PRE_DATA=${PRE_DATA:-$DEMOS/pretrain}
 PRE_STEPS=${PRE_STEPS:-4000}
 FT_STEPS=${FT_STEPS:-1500}
+FT_LR=${FT_LR:-5e-4}               # the fine-tune's peak learning rate
 EVAL_EPISODES=${EVAL_EPISODES:-50}
 BASE_EPISODES=${BASE_EPISODES:-20}
 VARIANTS=${VARIANTS:-lora patch}   # lora: LoRA only; patch: + --also-train patch_embed
@@ -104,7 +105,7 @@ if [ ! -d "$DEMOS/other_piper" ] && wanted other; then
   done
   rm -rf "$DEMOS/other_piper.tmp"
   timed collect_other_piper $bin/collect --suite piper_lto --scenes-root "$sroot" --per-task "$PER_TASK" \
-      --max-attempts 200 --seed 2000 --images --out "$DEMOS/other_piper.tmp"
+      --max-attempts $(( PER_TASK * 2 > 200 ? PER_TASK * 2 : 200 )) --seed 2000 --images --out "$DEMOS/other_piper.tmp"
   mv "$DEMOS/other_piper.tmp" "$DEMOS/other_piper"
 fi
 [ -n "$COLLECT_ONLY" ] && exit 0
@@ -146,7 +147,7 @@ for v in $VARIANTS; do
     *) echo "unknown variant $v"; exit 1 ;;
   esac
   stage "ft_$v" finetune --data "$FT_DATA" --base "$OUT/pretrain/checkpoint" --adapter lora \
-      --steps "$FT_STEPS" --lr 5e-4 --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS \
+      --steps "$FT_STEPS" --lr "$FT_LR" --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS \
       --norm-stats merge "${extra[@]}"
   evaluate "eval_${v}_held" "$OUT/ft_$v/checkpoint" "$EVAL_EPISODES" 100
   evaluate "eval_${v}_own" "$OUT/ft_$v/checkpoint" 20 5000

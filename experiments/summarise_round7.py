@@ -10,20 +10,11 @@ Usage: experiments/summarise_round7.py [R7_DIR] [R6_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, flow_means, flow_tail, load, minutes, no_lift  # noqa: E402
+from learned_tables import cell, cpu, flow_means, flow_tail, k_of, load, minutes, near_misses, no_lift  # noqa: E402
 
 r7 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r7"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
 r6_base = r6 if cpu(r6, "pretrain") is not None else os.path.join(r7, "r6_base")
-
-
-def near_misses(rows):
-    """Lifted, put down off the plate, and within 3-4 cm of its centre."""
-    if not rows:
-        return "-"
-    return str(sum(1 for r in rows if not r["success"]
-                   and r["diagnostics"]["max_lift"] >= 0.03
-                   and r["diagnostics"]["final_object_target_xy"] < 0.04))
 
 
 def pre_loss(d, upto):
@@ -37,10 +28,6 @@ def pre_loss(d, upto):
         last[m["step"]] = m["flow"]
     v = [last[s] for s in range(upto - 99, upto + 1) if s in last]
     return f"{sum(v) / len(v):.3f}" if len(v) == 100 else "-"
-
-
-def k_of(rows):
-    return None if rows is None else [sum(r["success"] for r in rows), len(rows)]
 
 
 pre6 = cpu(r6_base, "pretrain")

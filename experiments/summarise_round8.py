@@ -11,26 +11,13 @@ Usage: experiments/summarise_round8.py [R8_DIR] [R6_DIR] [R7_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, flow_means, flow_tail, load, minutes, no_lift  # noqa: E402
+from learned_tables import cell, cpu, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
 
 r8 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r8"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
 r7 = sys.argv[3] if len(sys.argv) > 3 else "runs/learned/r7"
 IMAGE = {"px64": "64 x 64, 16 px patches (round 6's)", "px96": "96 x 96, 16 px patches",
          "stem": "64 x 64, hMLP stem (width 32), 16 px patches", "px96stem": "96 x 96, hMLP stem (width 32), 16 px patches"}
-
-
-def near_misses(rows):
-    """Lifted, put down off the plate, and within 3-4 cm of its centre."""
-    if not rows:
-        return "-"
-    return str(sum(1 for r in rows if not r["success"]
-                   and r["diagnostics"]["max_lift"] >= 0.03
-                   and r["diagnostics"]["final_object_target_xy"] < 0.04))
-
-
-def k_of(rows):
-    return None if rows is None else [sum(r["success"] for r in rows), len(rows)]
 
 
 rows, summary = [], {}
@@ -48,25 +35,10 @@ for d, label, secs in ((r6, "round 6 base + LoRA (`r6/eval_lora_held.jsonl`)", (
         rows.append((label, IMAGE["px64"], "-", cell(load(os.path.join(d, "eval_lora_own.jsonl"))), cell(h), no_lift(h),
                      near_misses(h), flow_tail(os.path.join(d, "ft_lora")), minutes(*secs)))
 for v in ("px64", "px96", "stem", "px96stem"):
-    d = os.path.join(r8, v)
-    if not os.path.exists(os.path.join(d, "pretrain", "DONE")):
-        continue
-    pre = cpu(d, "pretrain")
-    base = load(os.path.join(d, "eval_base_piper.jsonl"))
-    rows.append((f"r8 `{v}` base alone (`r8/{v}/eval_base_piper.jsonl`)", IMAGE[v], cell(base), "-", "-", no_lift(base),
-                 near_misses(base), flow_tail(os.path.join(d, "pretrain")), minutes(pre)))
-    entry = {"pretrain_cpu_s": pre, "base": k_of(base)}
-    if os.path.exists(os.path.join(d, "ft_lora", "DONE")):
-        ft = cpu(d, "ft_lora")
-        h = load(os.path.join(d, "eval_lora_held.jsonl"))
-        own = load(os.path.join(d, "eval_lora_own.jsonl"))
-        rows.append((f"**r8 `{v}` base + LoRA** (`r8/{v}/eval_lora_held.jsonl`)", IMAGE[v], "-", cell(own), cell(h),
-                     no_lift(h), near_misses(h), flow_tail(os.path.join(d, "ft_lora")), minutes(pre, ft)))
-        fm = flow_means(os.path.join(d, "ft_lora"))
-        entry.update({"lora_held": k_of(h), "lora_own": k_of(own), "ft_cpu_s": ft,
-                      "cpu_s": None if None in (pre, ft) else pre + ft,
-                      "ft_flow": None if fm is None else [round(x, 4) for x in fm]})
-    summary[v] = entry
+    vr, entry = variant_rows(os.path.join(r8, v), f"r8 `{v}`", f"r8/{v}", IMAGE[v])
+    rows += vr
+    if entry is not None:
+        summary[v] = entry
 print("| policy | image path | held-out 100-119 (base alone) | own fine-tuning layouts 5000-5019 | held-out 100-149 | failures: no lift / lift + misplace | of which misplaced within 3-4 cm | flow loss (first 50 / last 100 steps of the stage) | CPU-minutes (pretrain + fine-tune) |")
 print("|---|---|---|---|---|---|---|---|---|")
 for r in rows:

@@ -83,3 +83,41 @@ def minutes(*secs):
     if any(s is None for s in secs):
         return "-"
     return " + ".join(f"{s / 60:.1f}" for s in secs) + (f" = {sum(secs) / 60:.1f}" if len(secs) > 1 else "")
+
+
+def near_misses(rows):
+    """Failed episodes that lifted the object 3 cm or more and ended 3-4 cm from the target centre."""
+    if not rows:
+        return "-"
+    return str(sum(1 for r in rows if not r["success"]
+                   and r["diagnostics"]["max_lift"] >= 0.03
+                   and r["diagnostics"]["final_object_target_xy"] < 0.04))
+
+
+def k_of(rows):
+    """`[successes, episodes]` of a loaded JSONL (None when absent)."""
+    return None if rows is None else [sum(r["success"] for r in rows), len(rows)]
+
+
+def variant_rows(d, name, path, label):
+    """Table rows of one pipeline folder d (shown as `name`, its files under `path` (pretrain/ + ft_lora/ + eval_*.jsonl + cpu.tsv): the base
+    alone and the base + LoRA, as (policy, image path / label, base held-out 100-119, own
+    5000-5019, held-out 100-149, failures, near misses, flow loss, CPU-minutes), and its summary entry."""
+    if not os.path.exists(os.path.join(d, "pretrain", "DONE")):
+        return [], None
+    pre = cpu(d, "pretrain")
+    base = load(os.path.join(d, "eval_base_piper.jsonl"))
+    rows = [(f"{name} base alone (`{path}/eval_base_piper.jsonl`)", label, cell(base), "-", "-", no_lift(base),
+             near_misses(base), flow_tail(os.path.join(d, "pretrain")), minutes(pre))]
+    entry = {"pretrain_cpu_s": pre, "base": k_of(base)}
+    if os.path.exists(os.path.join(d, "ft_lora", "DONE")):
+        ft = cpu(d, "ft_lora")
+        h = load(os.path.join(d, "eval_lora_held.jsonl"))
+        own = load(os.path.join(d, "eval_lora_own.jsonl"))
+        rows.append((f"**{name} base + LoRA** (`{path}/eval_lora_held.jsonl`)", label, "-", cell(own), cell(h),
+                     no_lift(h), near_misses(h), flow_tail(os.path.join(d, "ft_lora")), minutes(pre, ft)))
+        fm = flow_means(os.path.join(d, "ft_lora"))
+        entry.update({"lora_held": k_of(h), "lora_own": k_of(own), "ft_cpu_s": ft,
+                      "cpu_s": None if None in (pre, ft) else pre + ft,
+                      "ft_flow": None if fm is None else [round(x, 4) for x in fm]})
+    return rows, entry
