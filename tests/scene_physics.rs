@@ -5,6 +5,7 @@
 use phaselora::libero_scenes::scene_path;
 use phaselora_gym::{Env, Info, InfoValue};
 use phaselora_sim::expert::GoalExpert;
+use phaselora_sim::rapier3d::parry::bounding_volume::BoundingVolume;
 use phaselora_sim::scene::PhysicsSpec;
 use phaselora_sim::{Scene, TabletopEnv};
 use std::path::Path;
@@ -92,33 +93,42 @@ fn imported_objects_sleep_after_the_short_delay() {
 #[test]
 fn nothing_near_the_robot_sleeps_through_an_expert_episode() {
     // The expert picks the bowl and places it on the plate: after every step (the wake rule
-    // runs after every physics step) no sleeping body shares a broad-phase pair with a robot
-    // collider; the episode succeeds.
+    // runs after every physics step) no sleeping body has a collider whose bounding box comes
+    // within the prediction distance of a robot collider's (the broad-phase pairs are the
+    // candidates; Rapier's fattened leaves make pairs of far colliders too, and those bodies
+    // may sleep); the episode succeeds.
     let scene = imported("libero_spatial", 0);
+    let margin = scene.spec.physics.prediction_distance.unwrap() / 2.0;
     let mut expert = GoalExpert::for_scene(&scene.spec).unwrap();
     let mut env = at_init_state_0(scene);
     let mut success = false;
-    let mut woken_near = 0;
+    let (mut woken_near, mut far_pairs_asleep) = (0, 0);
     for _ in 0..220 {
         let a = expert.act(env.world().unwrap());
         let s = env.step(&a).unwrap();
         let w = env.world().unwrap();
         for link in &w.robot().loaded.links {
             for &c in &link.colliders {
+                let robot_box = w.colliders()[c].compute_collision_aabb(margin);
                 for pair in w.narrow_phase().contact_pairs_with(c) {
                     let other = if pair.collider1 == c {
                         pair.collider2
                     } else {
                         pair.collider1
                     };
-                    let parent = w.colliders()[other].parent().unwrap();
-                    let b = &w.bodies()[parent];
-                    if b.is_dynamic() {
+                    let co = &w.colliders()[other];
+                    let b = &w.bodies()[co.parent().unwrap()];
+                    if !b.is_dynamic() {
+                        continue;
+                    }
+                    if robot_box.intersects(&co.compute_collision_aabb(margin)) {
                         woken_near += 1;
                         assert!(
                             !b.is_sleeping(),
                             "a body near the robot sleeps (collider {other:?})"
                         );
+                    } else if b.is_sleeping() {
+                        far_pairs_asleep += 1;
                     }
                 }
             }
@@ -129,6 +139,10 @@ fn nothing_near_the_robot_sleeps_through_an_expert_episode() {
         }
     }
     assert!(woken_near > 0, "the robot never came near an object");
+    assert!(
+        far_pairs_asleep > 0,
+        "no far broad-phase pair with a sleeping body: the test no longer tells the rules apart"
+    );
     assert!(
         success,
         "the expert failed libero_spatial[0] at init state 0"

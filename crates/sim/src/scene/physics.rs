@@ -23,8 +23,9 @@ pub struct PhysicsSpec {
     /// (farthest point slower than 5 cm/s) before it sleeps (default Rapier's 0.5).
     #[serde(default)]
     pub sleep_after: Option<f32>,
-    /// Wake, at every control step, every body with a broad-phase pair with a robot collider
-    /// (default false: only Rapier's own wake rules).
+    /// Wake, after every physics step, every body with a collider whose bounding box comes
+    /// within the prediction distance of a robot collider's (default false: only Rapier's own
+    /// wake rules; `world/physics.rs`).
     #[serde(default)]
     pub wake_near_robot: bool,
     /// Rapier's contact recycling (m; default Rapier's 0.05): a contact pair whose relative

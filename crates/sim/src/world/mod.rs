@@ -97,6 +97,8 @@ pub struct World {
     pub(crate) external_wrench: Option<(RigidBodyHandle, Vector, Vector)>,
     /// The body `external_wrench` was last applied to (its force is cleared next substep).
     pub(crate) wrench_applied: Option<RigidBodyHandle>,
+    /// Every robot collider with its shape's local bounding box (`wake_robot_neighbourhood`).
+    pub(crate) robot_boxes: Vec<(ColliderHandle, Aabb)>,
 }
 
 impl World {
@@ -234,6 +236,13 @@ impl World {
             }
         }
         let robot = Robot::new(loaded, &phys.multibody_joints, &scene.urdf_path)?;
+        let robot_boxes = robot
+            .loaded
+            .links
+            .iter()
+            .flat_map(|l| l.colliders.iter())
+            .filter_map(|&c| Some((c, phys.colliders.get(c)?.shape().compute_local_aabb())))
+            .collect();
         let osc = OscPose::new(OscConfig {
             uncouple_pos_ori: spec.robot.osc_uncoupled(),
             ..OscConfig::default()
@@ -251,6 +260,7 @@ impl World {
             time: 0.0,
             external_wrench: None,
             wrench_applied: None,
+            robot_boxes,
         };
         world.set_finger_target(finger_target);
         let dyn_ = world.dynamics();
