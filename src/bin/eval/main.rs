@@ -50,6 +50,10 @@ struct Args {
     /// Only these task ids (comma separated); default all.
     #[arg(long, value_delimiter = ',')]
     tasks: Option<Vec<usize>>,
+    /// Only these initial states (comma separated, each below `--trials-per-task`); default
+    /// the first `--trials-per-task` (debugging: `--trace` one state).
+    #[arg(long, value_delimiter = ',')]
+    init_states: Option<Vec<usize>>,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -165,6 +169,9 @@ fn main() -> Result<()> {
         }
         for &seed in &args.seeds {
             for k in 0..args.trials_per_task {
+                if args.init_states.as_ref().is_some_and(|v| !v.contains(&k)) {
+                    continue;
+                }
                 if done.contains(&(task, k, seed)) {
                     bar.inc(1);
                 } else {

@@ -232,10 +232,53 @@ impl ObjectGeometry {
         (upper >= 0.8 * narrow && low).then_some(chi[2])
     }
 
-    /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`.
+    /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`, taken at
+    /// the rim's height in the object's frame: a bowl tilted by 40 deg (leaning on a drawer's
+    /// wall) has its rim's centre 3 cm to the side of its bottom's.
     pub fn rim_centre(&self, position: [f32; 3], quat: [f32; 4]) -> [f32; 2] {
-        let r = rotate(quat, [self.rim[0], self.rim[1], 0.0]);
+        let r = rotate(quat, [self.rim[0], self.rim[1], self.top()]);
         [r[0] + position[0], r[1] + position[1]]
+    }
+
+    /// Top of the object's points in its own frame (m).
+    fn top(&self) -> f32 {
+        self.points
+            .iter()
+            .fold(f32::NEG_INFINITY, |m, p| m.max(p[2]))
+    }
+
+    /// World position of the point of the rim ([`rim`](Self::rim), at the top, `inset` inside
+    /// its radius) whose horizontal direction from the rim's centre is `dir` (unit, world), at
+    /// `position`, `quat`. Level: the rim's centre plus `(radius - inset) dir` at the top's
+    /// height; tilted: the point of the tilted circle seen along `dir` from above, at its own
+    /// height (the low side of a tilted bowl's rim is lower than its bounds' top).
+    pub fn rim_point(
+        &self,
+        position: [f32; 3],
+        quat: [f32; 4],
+        dir: [f32; 2],
+        inset: f32,
+    ) -> [f32; 3] {
+        let u = rotate(quat, [1.0, 0.0, 0.0]);
+        let v = rotate(quat, [0.0, 1.0, 0.0]);
+        // cos t u_h + sin t v_h parallel to dir: its cross product with dir vanishes.
+        let a = u[0] * dir[1] - u[1] * dir[0];
+        let b = v[0] * dir[1] - v[1] * dir[0];
+        let mut t = a.atan2(-b);
+        let along = |t: f32| {
+            (t.cos() * u[0] + t.sin() * v[0]) * dir[0] + (t.cos() * u[1] + t.sin() * v[1]) * dir[1]
+        };
+        if along(t) < 0.0 {
+            t += std::f32::consts::PI;
+        }
+        let r = self.rim[2] - inset;
+        let local = [
+            self.rim[0] + r * t.cos(),
+            self.rim[1] + r * t.sin(),
+            self.top(),
+        ];
+        let w = rotate(quat, local);
+        [w[0] + position[0], w[1] + position[1], w[2] + position[2]]
     }
 
     /// World position of the bottom centre of the object's own bounding box at `position`,

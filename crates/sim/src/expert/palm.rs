@@ -122,6 +122,61 @@ pub fn long_side_shift(
     best.0
 }
 
+/// Gap the palm keeps above a fixture (a drawer's walls) under a rim grasp before the grasp
+/// rises (m).
+pub const PALM_FIXTURE_MARGIN: f32 = 0.005;
+/// Step and largest rise of a rim grasp whose palm would sit on a fixture (m): the pads (from
+/// 11.6 mm behind the site to 4.4 mm past it) still hold the top 1.2 cm of the wall.
+const RISE_STEP: f32 = 0.002;
+const MAX_RISE: f32 = 0.014;
+
+/// Points of the bottom face of the palm's lower slab for a top-down grasp with the site at
+/// `grasp` closing along the unit horizontal `dir`: 21 along by 5 across, 1 cm apart, so that
+/// a wall 5 mm thick under the palm lies at most 3 mm beside one of them.
+pub fn palm_bottom(grasp: [f32; 3], dir: [f32; 2]) -> impl Iterator<Item = [f32; 3]> {
+    let s = SLABS[0];
+    let perp = [-dir[1], dir[0]];
+    (0..21).flat_map(move |i| {
+        let a = s.half_along * (i as f32 / 10.0 - 1.0);
+        [-1.0f32, -0.5, 0.0, 0.5, 1.0].into_iter().map(move |k| {
+            let c = k * s.half_across;
+            [
+                grasp[0] + a * dir[0] + c * perp[0],
+                grasp[1] + a * dir[1] + c * perp[1],
+                grasp[2] + s.bottom,
+            ]
+        })
+    })
+}
+
+/// How far a rim grasp at `grasp` closing along `dir` rises so that the bottom of the palm
+/// clears the fixtures below it by [`PALM_FIXTURE_MARGIN`] (`fixture_free`: the distance from
+/// a point to the nearest fixture collider): a bowl in an open drawer, whose 20 cm palm lies on
+/// the drawer's walls 1 cm above the bowl's rim. 0 when it clears them, or when no rise up to
+/// `max_rise` (at most 1.4 cm) does (a fixture beside the palm, not below it). A function of
+/// the poses at this step.
+pub fn fixture_rise(
+    grasp: [f32; 3],
+    dir: [f32; 2],
+    max_rise: f32,
+    fixture_free: &dyn Fn([f32; 3]) -> f32,
+) -> f32 {
+    let gap = |dz: f32| {
+        palm_bottom([grasp[0], grasp[1], grasp[2] + dz], dir)
+            .map(fixture_free)
+            .fold(f32::INFINITY, f32::min)
+    };
+    if gap(0.0) >= PALM_FIXTURE_MARGIN {
+        return 0.0;
+    }
+    let max_rise = max_rise.min(MAX_RISE);
+    (1..)
+        .map(|k| k as f32 * RISE_STEP)
+        .take_while(|dz| *dz <= max_rise + 1e-6)
+        .find(|dz| gap(*dz) >= PALM_FIXTURE_MARGIN)
+        .unwrap_or(0.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,5 +216,23 @@ mod tests {
         // Nothing near, or a box too short to move along: no move.
         assert_eq!(long_side_shift(grasp, [0.0, 1.0], 0.0406, &[]), 0.0);
         assert_eq!(long_side_shift(grasp, [0.0, 1.0], 0.018, &[can()]), 0.0);
+    }
+
+    #[test]
+    fn a_rim_grasp_rises_until_the_palm_clears_the_walls_below_it() {
+        // A drawer wall 6 mm thick at x = 0.09, top at 0.035: the palm (bottom 3.1 cm above
+        // the site, 10 cm along x) sits 4 mm lower than the wall's top.
+        let wall = |p: [f32; 3]| {
+            let dx = (p[0] - 0.093).max(0.087 - p[0]).max(0.0);
+            let dz = (p[2] - 0.035).max(0.0);
+            dx.hypot(dz)
+        };
+        let dz = fixture_rise([0.0, 0.0, 0.0], [1.0, 0.0], 0.014, &wall);
+        assert!((dz - 0.01).abs() < 1e-4, "{dz}");
+        // Closing across it (the palm 2.2 cm deep along x): nothing below, no rise.
+        assert_eq!(fixture_rise([0.0, 0.0, 0.0], [0.0, 1.0], 0.014, &wall), 0.0);
+        // A wall too high to clear within the allowed rise: no rise.
+        let tall = |p: [f32; 3]| wall([p[0], p[1], p[2] - 0.05]);
+        assert_eq!(fixture_rise([0.0, 0.0, 0.0], [1.0, 0.0], 0.014, &tall), 0.0);
     }
 }

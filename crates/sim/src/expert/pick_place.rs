@@ -148,6 +148,9 @@ pub struct Hand {
 /// the pads (16 mm, from 11.6 mm behind the site to 4.4 mm past it) stay 1 cm below the
 /// roof (m).
 const ROOF_DEPTH: f32 = 0.015;
+/// Lowest depth of a rim grasp's site below the rim (m): the pads (up to 11.6 mm behind the
+/// site) still hold the top 1.2 cm of the wall.
+const RIM_PAD_TOP: f32 = 0.008;
 /// Height of the finger tips above a ball's equator at its grasp (m).
 const BALL_TIPS_ABOVE: f32 = 0.005;
 /// How far an open finger reaches from the grasp site along the closing axis (m).
@@ -240,7 +243,15 @@ pub fn view(
             }
             (best.0, best.1, best.2)
         };
-        ([c[0] + s * r * dir[0], c[1] + s * r * dir[1], z], yaw)
+        // The rim point seen along the closing direction, at its own height (a tilted bowl's
+        // low side is lower than its bounds' top; level: `c + s r dir` at `z`).
+        let p = geometry.rim_point(position, quat, [s * dir[0], s * dir[1]], geometry.wall);
+        let z = (p[2] - 0.022).max(lo[2] + min_grasp_height);
+        // The palm, 20 cm along the closing axis, must not sit on a fixture's walls around
+        // the object (a bowl in an open drawer): the grasp rises, the pads on the wall's top.
+        let max_rise = (p[2] - RIM_PAD_TOP - z).max(0.0);
+        let z = z + super::palm::fixture_rise([p[0], p[1], z], dir, max_rise, fixture_free);
+        ([p[0], p[1], z], yaw)
     } else {
         let depth = if geometry.ball {
             // Tips just above the equator: descending fingers never pass the widest part,
