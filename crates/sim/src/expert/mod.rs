@@ -97,6 +97,29 @@ const BACK_OFF_CLEAR: f32 = 0.06;
 const FIXTURE_UP_CLEAR: f32 = 0.025;
 const FIXTURE_UP_XY: f32 = 0.04;
 
+/// Heights above the site of the hand's points checked against fixtures on a descending way
+/// across (m): the palm, the top of the hand and the wrist (link 7).
+const HAND_POINTS: [f32; 3] = [0.04, 0.09, 0.14];
+/// Distance from a fixture below which a hand point on the way counts as sweeping into it (m).
+const HAND_CLEAR: f32 = 0.03;
+
+/// Whether the open hand, moving in a straight line from the site `from` to `to` (down and
+/// across), passes within [`HAND_CLEAR`] of a fixture with its palm, its top or its wrist,
+/// at 8 points of the way (not the start).
+fn fixture_on_the_way(world: &World, from: [f32; 3], to: [f32; 3]) -> bool {
+    (1..=8).any(|k| {
+        let t = k as f32 / 8.0;
+        HAND_POINTS.iter().any(|h| {
+            let p = [
+                from[0] + t * (to[0] - from[0]),
+                from[1] + t * (to[1] - from[1]),
+                from[2] + t * (to[2] - from[2]) + h,
+            ];
+            clearance::fixture_distance(world, p, 0.1) < HAND_CLEAR
+        })
+    })
+}
+
 /// The goal-driven expert.
 #[derive(Debug, Clone)]
 pub struct GoalExpert {
@@ -276,6 +299,14 @@ impl GoalExpert {
                 && clearance::fixture_distance(world, tip, 0.1) < FIXTURE_UP_CLEAR
             {
                 cmd.goal = [s[0], s[1], s[2] + 0.05];
+            } else if across > FIXTURE_UP_XY
+                && cmd.goal[2] < s[2] - 0.01
+                && fixture_on_the_way(world, s, cmd.goal)
+            {
+                // Going down across: the hand and the wrist above it would sweep into a
+                // fixture beside the way (a cabinet's top corner): across at this height
+                // first, down once over the goal.
+                cmd.goal[2] = s[2];
             }
         }
         self.last = Some((i, cmd.phase));

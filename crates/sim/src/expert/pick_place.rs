@@ -439,7 +439,14 @@ pub fn decide(
                 };
                 (Phase::Approach, goal, -1.0)
             } else {
-                (Phase::Approach, [o.grasp[0], o.grasp[1], site[2]], -1.0)
+                // Lining up at this height, never below the grasp (a descent that overshot
+                // drags the fingers over the table and the neighbours, and no xy correction
+                // works while they touch).
+                (
+                    Phase::Approach,
+                    [o.grasp[0], o.grasp[1], site[2].max(o.grasp[2])],
+                    -1.0,
+                )
             }
         }
     }
