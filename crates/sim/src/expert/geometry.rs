@@ -366,6 +366,48 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_tilted_bowls_rim_point_lies_on_its_tilted_rim() {
+        let g = ObjectGeometry {
+            points: ring_points(0.05, 0.04),
+            hollow: true,
+            wall: 0.008,
+            rim: [0.0, 0.0, 0.05],
+            ball: false,
+            boxy: false,
+            core: Vec::new(),
+        };
+        let at = [0.1, 0.2, 1.0];
+        // Level, yawed a quarter turn: the rim's centre above the origin, the point along
+        // the direction (radius - inset) out at the top's height.
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let p = g.rim_point(at, [0.0, 0.0, h, h], [0.0, 1.0], 0.008);
+        assert!(
+            (p[0] - 0.1).abs() < 1e-5 && (p[1] - 0.242).abs() < 1e-5,
+            "{p:?}"
+        );
+        assert!((p[2] - 1.04).abs() < 1e-5, "{p:?}");
+        // Tilted 40 deg about x (its axis leans towards -y, its +y side up): the rim's centre
+        // is 0.04 sin 40 to -y of the bottom's; the rim point along +y is higher than the one
+        // along -y, not above the bounds' top, and nearer the centre horizontally (the tilted
+        // circle seen from above).
+        let (s, c) = (20f32.to_radians().sin(), 20f32.to_radians().cos());
+        let q = [s, 0.0, 0.0, c];
+        let rc = g.rim_centre(at, q);
+        let lean = 0.04 * 40f32.to_radians().sin();
+        assert!((rc[1] - (0.2 - lean)).abs() < 1e-5, "{rc:?}");
+        let up = g.rim_point(at, q, [0.0, 1.0], 0.008);
+        let down = g.rim_point(at, q, [0.0, -1.0], 0.008);
+        let (_, hi) = g.world_bounds(at, q);
+        assert!(
+            up[2] > down[2] + 0.05 && up[2] <= hi[2] + 1e-5,
+            "{up:?} {down:?} {hi:?}"
+        );
+        let r = 0.042 * 40f32.to_radians().cos();
+        assert!((up[1] - rc[1] - r).abs() < 1e-4, "{up:?} {rc:?}");
+        assert!((up[0] - 0.1).abs() < 1e-5, "{up:?}");
+    }
+
+    #[test]
     fn rotate_quarter_turn_about_z() {
         let h = std::f32::consts::FRAC_1_SQRT_2;
         let r = rotate([0.0, 0.0, h, h], [1.0, 0.0, 0.0]);
