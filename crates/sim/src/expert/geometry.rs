@@ -232,10 +232,53 @@ impl ObjectGeometry {
         (upper >= 0.8 * narrow && low).then_some(chi[2])
     }
 
-    /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`.
+    /// World (x, y) of the rim's centre ([`rim`](Self::rim)) at `position`, `quat`, taken at
+    /// the rim's height in the object's frame: a bowl tilted by 40 deg (leaning on a drawer's
+    /// wall) has its rim's centre 3 cm to the side of its bottom's.
     pub fn rim_centre(&self, position: [f32; 3], quat: [f32; 4]) -> [f32; 2] {
-        let r = rotate(quat, [self.rim[0], self.rim[1], 0.0]);
+        let r = rotate(quat, [self.rim[0], self.rim[1], self.top()]);
         [r[0] + position[0], r[1] + position[1]]
+    }
+
+    /// Top of the object's points in its own frame (m).
+    fn top(&self) -> f32 {
+        self.points
+            .iter()
+            .fold(f32::NEG_INFINITY, |m, p| m.max(p[2]))
+    }
+
+    /// World position of the point of the rim ([`rim`](Self::rim), at the top, `inset` inside
+    /// its radius) whose horizontal direction from the rim's centre is `dir` (unit, world), at
+    /// `position`, `quat`. Level: the rim's centre plus `(radius - inset) dir` at the top's
+    /// height; tilted: the point of the tilted circle seen along `dir` from above, at its own
+    /// height (the low side of a tilted bowl's rim is lower than its bounds' top).
+    pub fn rim_point(
+        &self,
+        position: [f32; 3],
+        quat: [f32; 4],
+        dir: [f32; 2],
+        inset: f32,
+    ) -> [f32; 3] {
+        let u = rotate(quat, [1.0, 0.0, 0.0]);
+        let v = rotate(quat, [0.0, 1.0, 0.0]);
+        // cos t u_h + sin t v_h parallel to dir: its cross product with dir vanishes.
+        let a = u[0] * dir[1] - u[1] * dir[0];
+        let b = v[0] * dir[1] - v[1] * dir[0];
+        let mut t = a.atan2(-b);
+        let along = |t: f32| {
+            (t.cos() * u[0] + t.sin() * v[0]) * dir[0] + (t.cos() * u[1] + t.sin() * v[1]) * dir[1]
+        };
+        if along(t) < 0.0 {
+            t += std::f32::consts::PI;
+        }
+        let r = self.rim[2] - inset;
+        let local = [
+            self.rim[0] + r * t.cos(),
+            self.rim[1] + r * t.sin(),
+            self.top(),
+        ];
+        let w = rotate(quat, local);
+        [w[0] + position[0], w[1] + position[1], w[2] + position[2]]
     }
 
     /// World position of the bottom centre of the object's own bounding box at `position`,
@@ -321,6 +364,48 @@ pub fn bounds(points: impl Iterator<Item = [f32; 3]>) -> ([f32; 3], [f32; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tilted_bowls_rim_point_lies_on_its_tilted_rim() {
+        let g = ObjectGeometry {
+            points: ring_points(0.05, 0.04),
+            hollow: true,
+            wall: 0.008,
+            rim: [0.0, 0.0, 0.05],
+            ball: false,
+            boxy: false,
+            core: Vec::new(),
+        };
+        let at = [0.1, 0.2, 1.0];
+        // Level, yawed a quarter turn: the rim's centre above the origin, the point along
+        // the direction (radius - inset) out at the top's height.
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        let p = g.rim_point(at, [0.0, 0.0, h, h], [0.0, 1.0], 0.008);
+        assert!(
+            (p[0] - 0.1).abs() < 1e-5 && (p[1] - 0.242).abs() < 1e-5,
+            "{p:?}"
+        );
+        assert!((p[2] - 1.04).abs() < 1e-5, "{p:?}");
+        // Tilted 40 deg about x (its axis leans towards -y, its +y side up): the rim's centre
+        // is 0.04 sin 40 to -y of the bottom's; the rim point along +y is higher than the one
+        // along -y, not above the bounds' top, and nearer the centre horizontally (the tilted
+        // circle seen from above).
+        let (s, c) = (20f32.to_radians().sin(), 20f32.to_radians().cos());
+        let q = [s, 0.0, 0.0, c];
+        let rc = g.rim_centre(at, q);
+        let lean = 0.04 * 40f32.to_radians().sin();
+        assert!((rc[1] - (0.2 - lean)).abs() < 1e-5, "{rc:?}");
+        let up = g.rim_point(at, q, [0.0, 1.0], 0.008);
+        let down = g.rim_point(at, q, [0.0, -1.0], 0.008);
+        let (_, hi) = g.world_bounds(at, q);
+        assert!(
+            up[2] > down[2] + 0.05 && up[2] <= hi[2] + 1e-5,
+            "{up:?} {down:?} {hi:?}"
+        );
+        let r = 0.042 * 40f32.to_radians().cos();
+        assert!((up[1] - rc[1] - r).abs() < 1e-4, "{up:?} {rc:?}");
+        assert!((up[0] - 0.1).abs() < 1e-5, "{up:?}");
+    }
 
     #[test]
     fn rotate_quarter_turn_about_z() {
