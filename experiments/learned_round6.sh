@@ -44,6 +44,7 @@ PRE_DATA=${PRE_DATA:-$DEMOS/pretrain}
 PRE_STEPS=${PRE_STEPS:-4000}
 FT_STEPS=${FT_STEPS:-1500}
 FT_LR=${FT_LR:-5e-4}               # the fine-tune's peak learning rate
+FT_SEED=${FT_SEED:-0}              # the fine-tune's training seed
 EVAL_EPISODES=${EVAL_EPISODES:-50}
 BASE_EPISODES=${BASE_EPISODES:-20}
 VARIANTS=${VARIANTS:-lora patch}   # lora: LoRA only; patch: + --also-train patch_embed
@@ -147,7 +148,7 @@ for v in $VARIANTS; do
     *) echo "unknown variant $v"; exit 1 ;;
   esac
   stage "ft_$v" finetune --data "$FT_DATA" --base "$OUT/pretrain/checkpoint" --adapter lora \
-      --steps "$FT_STEPS" --lr "$FT_LR" --warmup 100 --checkpoint-every 250 --seed 0 $TRAIN_FLAGS \
+      --steps "$FT_STEPS" --lr "$FT_LR" --warmup 100 --checkpoint-every 250 --seed "$FT_SEED" $TRAIN_FLAGS \
       --norm-stats merge "${extra[@]}"
   evaluate "eval_${v}_held" "$OUT/ft_$v/checkpoint" "$EVAL_EPISODES" 100
   evaluate "eval_${v}_own" "$OUT/ft_$v/checkpoint" 20 5000

@@ -12,7 +12,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib
 from learned_tables import cell, cpu, flow_means, flow_tail, k_of, load, minutes, near_misses, no_lift  # noqa: E402
 
 r9 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r9"
-SETTINGS = {"ft1500": (1500, "5e-4"), "ft4500": (4500, "5e-4"), "lr1e3": (1500, "1e-3"),
+SETTINGS = {"ft1500": (1500, "5e-4"), "ft1500s1": (1500, "5e-4, training seed 1"),
+            "ft1500s2": (1500, "5e-4, training seed 2"), "ft4500": (4500, "5e-4"), "lr1e3": (1500, "1e-3"),
             "ft4500lr1e3": (4500, "1e-3"), "ft4500lr2e3": (4500, "2e-3")}
 
 
@@ -27,7 +28,7 @@ for name in sorted(os.listdir(r9)) if os.path.isdir(r9) else []:
     own = load(os.path.join(d, "eval_lora_own.jsonl"))
     pre, ft = cpu(d, "pretrain"), cpu(d, "ft_lora")
     src = open(os.path.join(d, "base.txt")).read().strip() if os.path.exists(os.path.join(d, "base.txt")) else "?"
-    rows.append((f"`{src}` + LoRA, **{steps} steps, LR {lr}** (`r9/{name}`)", cell(own), cell(h), no_lift(h),
+    rows.append((f"`{src}` + LoRA, **{steps} steps, LR {lr}** (`{os.path.relpath(d, 'runs/learned')}`)", cell(own), cell(h), no_lift(h),
                  near_misses(h), flow_tail(os.path.join(d, "ft_lora")), minutes(pre, ft)))
     fm = flow_means(os.path.join(d, "ft_lora"))
     summary[name] = {"base": src, "steps": steps, "lr": lr, "held": k_of(h), "own": k_of(own),
