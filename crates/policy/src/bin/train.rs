@@ -162,7 +162,8 @@ struct RunArgs {
     /// Run folder (checkpoint/ and metrics.jsonl).
     #[arg(long)]
     out: PathBuf,
-    /// Model preset (tiny, small, base); pretraining only (fine-tuning keeps the base's).
+    /// Model preset (tiny, small, small64 = small with 64 px images, 16 px patches and
+    /// resize-with-pad, the measured CPU image path; base); pretraining only (fine-tuning keeps the base's).
     #[arg(long, default_value = "small")]
     preset: String,
     /// Device: cpu (flex), cuda[:N] (feature cuda), wgpu (feature wgpu).
@@ -401,7 +402,8 @@ fn main() -> Result<()> {
             cfg.state_in_prefix = state_in_prefix;
             cfg.horizon = horizon;
             cfg.execute_steps = execute_steps;
-            cfg.resize_with_pad = resize_with_pad;
+            // (the flag turns resize-with-pad on; a preset that has it keeps it)
+            cfg.resize_with_pad |= resize_with_pad;
             cfg.stem_width = stem_width;
             if let Some(v) = image_size {
                 cfg.image_size = v;

@@ -1,4 +1,4 @@
-//! Model sizes and switches, with the `tiny`, `small` and `base` presets.
+//! Model sizes and switches, with the `tiny`, `small`, `small64` and `base` presets.
 
 use crate::adapters::AdapterSettings;
 use crate::error::{PolicyError, Result};
@@ -92,7 +92,11 @@ pub struct PolicyConfig {
 }
 
 impl PolicyConfig {
-    /// A named preset: `tiny` (tests), `small` (2-core CPU training), `base` (GPU).
+    /// A named preset: `tiny` (tests), `small` (2-core CPU training), `small64` (`small` with the
+    /// image path chosen by measurement for CPU training in issue 11: 64 x 64 images,
+    /// resize-with-pad, 16 px patches, so the token count stays `small`'s; 96 x 96 images and
+    /// the convolutional stem gave no more success per CPU-minute, `runs/learned/RESULTS.md`
+    /// rounds 8 and 10), `base` (GPU).
     pub fn preset(
         name: &str,
         cameras: Vec<String>,
@@ -114,6 +118,10 @@ impl PolicyConfig {
                 .with_head_dim(16)
                 .with_router_hidden(16),
             "small" => c,
+            "small64" => c
+                .with_image_size(64)
+                .with_patch_size(16)
+                .with_resize_with_pad(true),
             "base" => c
                 .with_image_size(96)
                 .with_patch_size(12)
@@ -128,7 +136,7 @@ impl PolicyConfig {
             other => {
                 return Err(PolicyError::config(
                     "preset",
-                    format!("unknown preset `{other}` (tiny, small, base)"),
+                    format!("unknown preset `{other}` (tiny, small, small64, base)"),
                 ));
             }
         })
@@ -246,5 +254,35 @@ impl PolicyConfig {
         (0..self.depth)
             .flat_map(|_| self.layer_projections(self.expert_width, self.expert_mlp))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small64_is_small_with_the_measured_image_path() {
+        let cams = || vec!["agentview".to_string(), "wrist".to_string()];
+        let small = PolicyConfig::preset("small", cams(), 8, 95).unwrap();
+        let s64 = PolicyConfig::preset("small64", cams(), 8, 95).unwrap();
+        assert_eq!(
+            (s64.image_size, s64.patch_size, s64.resize_with_pad),
+            (64, 16, true)
+        );
+        // Same token count per camera as `small` (32 / 8 = 64 / 16), everything else equal.
+        assert_eq!(
+            s64.image_size / s64.patch_size,
+            small.image_size / small.patch_size
+        );
+        let back = s64
+            .clone()
+            .with_image_size(small.image_size)
+            .with_patch_size(small.patch_size)
+            .with_resize_with_pad(small.resize_with_pad);
+        assert_eq!(back, small);
+        s64.check().unwrap();
+        let err = PolicyConfig::preset("smal", cams(), 8, 95).unwrap_err();
+        assert!(err.to_string().contains("small64"), "{err}");
     }
 }
