@@ -9,7 +9,7 @@ Usage: experiments/summarise_round10.py [R10_DIR] [R6_DIR] [R7_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
+from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
 
 r10 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r10"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
@@ -17,13 +17,7 @@ r7 = sys.argv[3] if len(sys.argv) > 3 else "runs/learned/r7"
 DATA = {"x3": "1,513 episodes (3x), 8000 steps", "x3stem": "1,513 episodes (3x), 8000 steps, stem 32",
         "x3_16k": "1,513 episodes (3x), 16000 steps", "x3_16kstem": "1,513 episodes (3x), 16000 steps, stem 32",
         "x6_16k": "6x round 6's, 16000 steps", "x6_16kstem": "6x round 6's, 16000 steps, stem 32"}
-rows, summary = [], {}
-ex = load(os.path.join(r6, "expert_piper.jsonl"))
-rows.append(("scripted expert (`r6/expert_piper.jsonl`)", "-", "-", "-", cell(ex), no_lift(ex), near_misses(ex), "-", "-"))
-for s in (5000, 5001, 5002):
-    rp = load(os.path.join(r6, f"replay_piper_{s}.jsonl"))
-    rows.append((f"open-loop replay of demo {s} (`r6/replay_piper_{s}.jsonl`)", "-", "-", "-", cell(rp), no_lift(rp),
-                 near_misses(rp), "-", "-"))
+rows, summary = floor_rows(r6), {}
 h7 = load(os.path.join(r7, "eval_lora_held.jsonl"))
 if h7 is not None:
     rows.append(("round 7 base + LoRA (`r7/eval_lora_held.jsonl`; another VM's CPU-minutes)", "542 episodes, 5500 steps", "-",

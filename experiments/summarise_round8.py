@@ -11,7 +11,7 @@ Usage: experiments/summarise_round8.py [R8_DIR] [R6_DIR] [R7_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
+from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
 
 r8 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r8"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
@@ -20,13 +20,7 @@ IMAGE = {"px64": "64 x 64, 16 px patches (round 6's)", "px96": "96 x 96, 16 px p
          "stem": "64 x 64, hMLP stem (width 32), 16 px patches", "px96stem": "96 x 96, hMLP stem (width 32), 16 px patches"}
 
 
-rows, summary = [], {}
-ex = load(os.path.join(r6, "expert_piper.jsonl"))
-rows.append(("scripted expert (`r6/expert_piper.jsonl`)", "-", "-", "-", cell(ex), no_lift(ex), near_misses(ex), "-", "-"))
-for s in (5000, 5001, 5002):
-    rp = load(os.path.join(r6, f"replay_piper_{s}.jsonl"))
-    rows.append((f"open-loop replay of demo {s} (`r6/replay_piper_{s}.jsonl`)", "-", "-", "-", cell(rp), no_lift(rp),
-                 near_misses(rp), "-", "-"))
+rows, summary = floor_rows(r6), {}
 for d, label, secs in ((r6, "round 6 base + LoRA (`r6/eval_lora_held.jsonl`)", (cpu(r6, "pretrain"), cpu(r6, "ft_lora"))),
                        (r7, "round 7 base (5500 steps) + LoRA (`r7/eval_lora_held.jsonl`)",
                         (cpu(r6, "pretrain"), cpu(r7, "pretrain"), cpu(r7, "ft_lora")))):

@@ -121,3 +121,15 @@ def variant_rows(d, name, path, label):
                       "cpu_s": None if None in (pre, ft) else pre + ft,
                       "ft_flow": None if fm is None else [round(x, 4) for x in fm]})
     return rows, entry
+
+
+def floor_rows(r6):
+    """The scripted expert's and the three open-loop replays' rows (round 6's files) in the
+    9-column layout of the round 8 and 10 tables (success in the held-out 100-149 column)."""
+    ex = load(os.path.join(r6, "expert_piper.jsonl"))
+    rows = [("scripted expert (`r6/expert_piper.jsonl`)", "-", "-", "-", cell(ex), no_lift(ex), near_misses(ex), "-", "-")]
+    for s in (5000, 5001, 5002):
+        rp = load(os.path.join(r6, f"replay_piper_{s}.jsonl"))
+        rows.append((f"open-loop replay of demo {s} (`r6/replay_piper_{s}.jsonl`)", "-", "-", "-", cell(rp), no_lift(rp),
+                     near_misses(rp), "-", "-"))
+    return rows
