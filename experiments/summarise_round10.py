@@ -9,7 +9,7 @@ Usage: experiments/summarise_round10.py [R10_DIR] [R6_DIR] [R7_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
+from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows, print_table  # noqa: E402
 
 r10 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r10"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
@@ -28,9 +28,16 @@ for v in DATA:
     rows += vr
     if entry is not None:
         summary[v] = entry
-print("| policy | pretraining | held-out 100-119 (base alone) | own fine-tuning layouts 5000-5019 | held-out 100-149 | failures: no lift / lift + misplace | of which misplaced within 3-4 cm | flow loss (first 50 / last 100 steps of the stage) | CPU-minutes (pretrain + fine-tune) |")
-print("|---|---|---|---|---|---|---|---|---|")
-for r in rows:
-    print("| " + " | ".join(r) + " |")
+print_table([
+    "policy",
+    "pretraining",
+    "held-out 100-119 (base alone)",
+    "own fine-tuning layouts 5000-5019",
+    "held-out 100-149",
+    "failures: no lift / lift + misplace",
+    "of which misplaced within 3-4 cm",
+    "flow loss (first 50 / last 100 steps of the stage)",
+    "CPU-minutes (pretrain + fine-tune)",
+], rows)
 if os.path.isdir(r10):
     json.dump(summary, open(os.path.join(r10, "summary.json"), "w"), indent=1)

@@ -11,7 +11,7 @@ Usage: experiments/summarise_round8.py [R8_DIR] [R6_DIR] [R7_DIR]
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows  # noqa: E402
+from learned_tables import cell, cpu, floor_rows, flow_tail, load, minutes, near_misses, no_lift, variant_rows, print_table  # noqa: E402
 
 r8 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r8"
 r6 = sys.argv[2] if len(sys.argv) > 2 else "runs/learned/r6"
@@ -33,9 +33,16 @@ for v in ("px64", "px96", "stem", "px96stem"):
     rows += vr
     if entry is not None:
         summary[v] = entry
-print("| policy | image path | held-out 100-119 (base alone) | own fine-tuning layouts 5000-5019 | held-out 100-149 | failures: no lift / lift + misplace | of which misplaced within 3-4 cm | flow loss (first 50 / last 100 steps of the stage) | CPU-minutes (pretrain + fine-tune) |")
-print("|---|---|---|---|---|---|---|---|---|")
-for r in rows:
-    print("| " + " | ".join(r) + " |")
+print_table([
+    "policy",
+    "image path",
+    "held-out 100-119 (base alone)",
+    "own fine-tuning layouts 5000-5019",
+    "held-out 100-149",
+    "failures: no lift / lift + misplace",
+    "of which misplaced within 3-4 cm",
+    "flow loss (first 50 / last 100 steps of the stage)",
+    "CPU-minutes (pretrain + fine-tune)",
+], rows)
 if os.path.isdir(r8):
     json.dump(summary, open(os.path.join(r8, "summary.json"), "w"), indent=1)

@@ -9,7 +9,7 @@ writes R9_DIR/summary.json."""
 import json, os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "lib"))
-from learned_tables import cell, cpu, flow_means, flow_tail, k_of, load, minutes, near_misses, no_lift  # noqa: E402
+from learned_tables import cell, cpu, flow_means, flow_tail, k_of, load, minutes, near_misses, no_lift, print_table  # noqa: E402
 
 r9 = sys.argv[1] if len(sys.argv) > 1 else "runs/learned/r9"
 SETTINGS = {"ft1500": (1500, "5e-4"), "ft1500s1": (1500, "5e-4, training seed 1"),
@@ -34,9 +34,14 @@ for name in sorted(os.listdir(r9)) if os.path.isdir(r9) else []:
     summary[name] = {"base": src, "steps": steps, "lr": lr, "held": k_of(h), "own": k_of(own),
                      "cpu_s": None if None in (pre, ft) else pre + ft,
                      "ft_flow": None if fm is None else [round(x, 4) for x in fm]}
-print("| policy | own fine-tuning layouts 5000-5019 | held-out 100-149 | failures: no lift / lift + misplace | of which misplaced within 3-4 cm | fine-tune flow loss (first 50 / last 100 steps) | CPU-minutes (pretrain + fine-tune) |")
-print("|---|---|---|---|---|---|---|")
-for r in rows:
-    print("| " + " | ".join(r) + " |")
+print_table([
+    "policy",
+    "own fine-tuning layouts 5000-5019",
+    "held-out 100-149",
+    "failures: no lift / lift + misplace",
+    "of which misplaced within 3-4 cm",
+    "fine-tune flow loss (first 50 / last 100 steps)",
+    "CPU-minutes (pretrain + fine-tune)",
+], rows)
 if os.path.isdir(r9):
     json.dump(summary, open(os.path.join(r9, "summary.json"), "w"), indent=1)

@@ -133,3 +133,11 @@ def floor_rows(r6):
         rows.append((f"open-loop replay of demo {s} (`r6/replay_piper_{s}.jsonl`)", "-", "-", "-", cell(rp), no_lift(rp),
                      near_misses(rp), "-", "-"))
     return rows
+
+
+def print_table(columns, rows):
+    """Prints a markdown table: a header of `columns`, then one line per row tuple."""
+    print("| " + " | ".join(columns) + " |")
+    print("|" + "---|" * len(columns))
+    for r in rows:
+        print("| " + " | ".join(r) + " |")
