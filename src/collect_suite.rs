@@ -21,6 +21,9 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
+/// The suite name of the paper's four Piper tasks (`scenes/piper_real/`).
+pub const PIPER_SUITE: &str = "piper_real";
+
 /// What a suite collection did.
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct CollectReport {
@@ -30,6 +33,19 @@ pub struct CollectReport {
     pub dropped: u32,
     /// Tasks skipped because the expert has no skill for their goal (name, reason).
     pub skipped: Vec<(String, String)>,
+    /// Per task, over this run and the earlier runs into the same folder.
+    pub tasks: Vec<TaskTally>,
+}
+
+/// Kept episodes and attempts of one task, all runs into the dataset folder together.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct TaskTally {
+    /// Task (scene) name.
+    pub task: String,
+    /// Successful episodes in the dataset.
+    pub kept: u32,
+    /// Episodes played (kept + dropped).
+    pub attempts: u32,
 }
 
 /// Options of [`collect_suite`].
@@ -98,6 +114,13 @@ pub fn collect_suite(out: &Path, o: &SuiteOptions<'_>) -> Result<CollectReport> 
     }
     let lines = progress(out)?;
     let mut report = CollectReport::default();
+    let bar = indicatif::ProgressBar::new(n as u64 * o.per_task as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} kept episodes, {elapsed} elapsed, ETA {eta} {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     for id in 0..n {
         let path = scene_path(o.scenes, o.suite, id)?;
         let mut env = TabletopEnv::from_file(&path)?;
@@ -108,6 +131,7 @@ pub fn collect_suite(out: &Path, o: &SuiteOptions<'_>) -> Result<CollectReport> 
         let name = scene.spec.name.clone();
         if let Err(e) = GoalExpert::for_scene(&scene.spec) {
             report.skipped.push((name, e.to_string()));
+            bar.inc(o.per_task as u64);
             continue;
         }
         let mine: Vec<&Value> = lines
@@ -126,6 +150,8 @@ pub fn collect_suite(out: &Path, o: &SuiteOptions<'_>) -> Result<CollectReport> 
             attempts += 1;
             kept += 1;
         }
+        bar.set_message(name.clone());
+        bar.inc(kept.min(o.per_task) as u64);
         while kept < o.per_task && attempts < o.max_attempts {
             let seed = o.seed + attempts as u64;
             let (mut obs, _) = env.reset(Some(seed), None)?;
@@ -162,11 +188,54 @@ pub fn collect_suite(out: &Path, o: &SuiteOptions<'_>) -> Result<CollectReport> 
                 w.finish(true)?;
                 kept += 1;
                 report.kept += 1;
+                bar.inc(1);
             } else {
                 report.dropped += 1;
             }
             append(out, json!({"task": name, "seed": seed, "kept": success}))?;
         }
+        // A task the expert cannot fill within `max_attempts` leaves its share of the bar.
+        bar.inc(o.per_task.saturating_sub(kept) as u64);
+        report.tasks.push(TaskTally {
+            task: name,
+            kept,
+            attempts,
+        });
     }
+    bar.finish_and_clear();
+    write_summary(out, o, &report)?;
     Ok(report)
+}
+
+/// `collect_summary.json` in the dataset folder: per task, kept episodes and attempts over all
+/// runs into the folder (written to a temp file, then renamed).
+fn write_summary(out: &Path, o: &SuiteOptions<'_>, report: &CollectReport) -> Result<()> {
+    let tasks: Vec<Value> = report
+        .tasks
+        .iter()
+        .map(|t| json!({"task": t.task, "kept": t.kept, "attempts": t.attempts, "dropped": t.attempts - t.kept}))
+        .collect();
+    let skipped: Vec<Value> = report
+        .skipped
+        .iter()
+        .map(|(t, why)| json!({"task": t, "reason": why}))
+        .collect();
+    let v = json!({
+        "suite": o.suite,
+        "per_task": o.per_task,
+        "first_seed": o.seed,
+        "max_attempts": o.max_attempts,
+        "noise": o.noise,
+        "images": o.renderer.is_some(),
+        "kept": report.tasks.iter().map(|t| t.kept).sum::<u32>(),
+        "attempts": report.tasks.iter().map(|t| t.attempts).sum::<u32>(),
+        "tasks": tasks,
+        "skipped": skipped,
+    });
+    let path = out.join("collect_summary.json");
+    let tmp = out.join("collect_summary.json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&v)? + "\n")
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &path).with_context(|| format!("renaming to {}", path.display()))?;
+    Ok(())
 }

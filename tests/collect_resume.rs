@@ -65,5 +65,48 @@ fn a_killed_collect_resumes_without_losing_or_duplicating_episodes() {
     let ds = EpisodeDataset::open(&out).unwrap();
     assert_eq!(ds.episodes.len(), kept);
     assert!(ds.episodes.iter().all(|e| e.header.success));
+    // The summary counts every run into the folder.
+    let summary = summary(&out);
+    assert_eq!(summary["kept"].as_u64(), Some(kept as u64));
+    assert_eq!(summary["attempts"].as_u64(), Some(lines.len() as u64));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn summary(out: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("collect_summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn the_piper_suite_collects_its_four_tasks_from_their_own_scenes() {
+    let out = std::env::temp_dir().join(format!("collect_piper_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    // No `--scenes-root`: piper_real's default is `scenes/`.
+    let st = Command::new(env!("CARGO_BIN_EXE_collect"))
+        .args([
+            "--suite",
+            "piper_real",
+            "--per-task",
+            "1",
+            "--max-attempts",
+            "3",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("collect runs");
+    assert!(st.success());
+    let ds = EpisodeDataset::open(&out).unwrap();
+    let tasks: BTreeSet<String> = ds
+        .episodes
+        .iter()
+        .map(|e| e.header.meta.task_id.clone())
+        .collect();
+    assert_eq!(tasks.len(), 4, "{tasks:?}");
+    assert!(ds.episodes.iter().all(|e| e.header.success));
+    let s = summary(&out);
+    assert_eq!(s["suite"], "piper_real");
+    assert_eq!(s["tasks"].as_array().map(Vec::len), Some(4));
+    assert_eq!(s["kept"].as_u64(), Some(ds.episodes.len() as u64));
     let _ = std::fs::remove_dir_all(&out);
 }

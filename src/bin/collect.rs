@@ -35,23 +35,26 @@ struct Args {
     /// Render the scene's cameras into the episodes.
     #[arg(long)]
     images: bool,
-    /// A LIBERO suite instead of `--scene`: every task of it with the goal-driven expert on
-    /// seeded layouts (libero_90, libero_spatial, libero_object, libero_goal, libero_10).
-    /// Resumable: rerun with the same `--out` to continue where a killed run stopped.
+    /// A suite instead of `--scene`: every task of it with the goal-driven expert on seeded
+    /// layouts (libero_90, libero_spatial, libero_object, libero_goal, libero_10, or
+    /// piper_real: the paper's four Piper tasks of `scenes/piper_real/`). Only successful
+    /// episodes are kept; the run ends with kept / dropped per task. Resumable: rerun with the
+    /// same `--out` to continue where a killed run stopped.
     #[arg(long, conflicts_with = "scenes")]
     suite: Option<String>,
-    /// Successful episodes per task with `--suite` (LIBERO ships 50).
-    #[arg(long, default_value_t = 50)]
-    per_task: u32,
+    /// Successful episodes per task with `--suite` (default: 50 for a LIBERO suite, as LIBERO
+    /// ships, and 100 for piper_real, as the paper collects).
+    #[arg(long)]
+    per_task: Option<u32>,
     /// Attempts per task at most with `--suite`.
     #[arg(long, default_value_t = 200)]
     max_attempts: u32,
     /// Standard deviation of the expert's seeded action noise with `--suite` (0: off).
     #[arg(long, default_value_t = 0.0)]
     noise: f32,
-    /// Scenes root for `--suite`.
-    #[arg(long, default_value = "scenes/libero")]
-    scenes_root: PathBuf,
+    /// Scenes root for `--suite` (default: `scenes/libero`, or `scenes` for piper_real).
+    #[arg(long)]
+    scenes_root: Option<PathBuf>,
     /// Only the first N tasks of the suite.
     #[arg(long)]
     tasks: Option<usize>,
@@ -82,10 +85,19 @@ fn main() -> Result<()> {
         None
     };
     if let Some(suite) = &args.suite {
+        let piper = suite == phaselora::collect_suite::PIPER_SUITE;
+        let root = args
+            .scenes_root
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(if piper { "scenes" } else { "scenes/libero" }));
+        let per_task = args.per_task.unwrap_or(if piper { 100 } else { 50 });
+        if per_task == 0 {
+            bail!("--per-task must be at least 1");
+        }
         let opts = phaselora::collect_suite::SuiteOptions {
-            scenes: &args.scenes_root,
+            scenes: &root,
             suite,
-            per_task: args.per_task,
+            per_task,
             seed: args.seed,
             max_attempts: args.max_attempts,
             tasks: args.tasks,
@@ -96,8 +108,22 @@ fn main() -> Result<()> {
         for (task, why) in &r.skipped {
             println!("{task}: skipped ({why})");
         }
+        for t in &r.tasks {
+            println!(
+                "{}: {} kept of {} attempts ({} dropped){}",
+                t.task,
+                t.kept,
+                t.attempts,
+                t.attempts - t.kept,
+                if t.kept < per_task {
+                    "  SHORT of --per-task"
+                } else {
+                    ""
+                }
+            );
+        }
         println!(
-            "kept {} episodes, dropped {} failed ones, in {}",
+            "this run: kept {} episodes, dropped {} failed ones, in {}",
             r.kept,
             r.dropped,
             args.out.display()
