@@ -2,7 +2,7 @@
 //! scene's resolution and at a quarter of its pixels, and prints milliseconds per frame
 //! (median of 5) and the triangles each camera hands to the rasteriser.
 //!
-//! `cargo run --release --example camera_cost -- SCENE.toml [FRAMES]` (init state 0 where the
+//! `cargo run --release --example camera_cost -- SCENE.toml [FRAMES] [render-only]` (init state 0 where the
 //! scene ships fixed initial states).
 
 use phaselora_gym::{Env, Info, InfoValue};
@@ -40,7 +40,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cams.iter()
             .map(|c| (format!("{} half-res", c.name), vec![quarter(c)])),
     );
-    steps_split(&path, &r)?;
+    if args.next().as_deref() != Some("render-only") {
+        steps_split(&path, &r)?;
+    }
     for (name, set) in &sets {
         r.render_cameras(world, set)?;
         let tris: Vec<usize> = r.last_stats().iter().map(|s| s.triangles).collect();
