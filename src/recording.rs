@@ -99,7 +99,7 @@ pub fn scene_meshes(world: &World) -> Vec<MeshData> {
     leaves(world)
         .into_iter()
         .map(|(shape, _, color, name)| {
-            let (pts, tris) = match shape.as_typed_shape() {
+            let (pts, tris) = match phaselora_sim::phaselora_urdf::typed_shape(shape) {
                 TypedShape::Cuboid(c) => c.to_trimesh(),
                 TypedShape::ConvexPolyhedron(p) => p.to_trimesh(),
                 TypedShape::TriMesh(m) => (m.vertices().to_vec(), m.indices().to_vec()),

@@ -6,6 +6,7 @@ use phaselora::libero_scenes::scene_path;
 use phaselora_gym::{Env, Info, InfoValue};
 use phaselora_sim::expert::GoalExpert;
 use phaselora_sim::rapier3d::parry::bounding_volume::BoundingVolume;
+use phaselora_sim::rapier3d::parry::shape::Shape;
 use phaselora_sim::scene::PhysicsSpec;
 use phaselora_sim::{Scene, TabletopEnv};
 use std::path::Path;
@@ -109,7 +110,14 @@ fn nothing_near_the_robot_sleeps_through_an_expert_episode() {
         let w = env.world().unwrap();
         for link in &w.robot().loaded.links {
             for &c in &link.colliders {
-                let robot_box = w.colliders()[c].compute_collision_aabb(margin);
+                // The exact box (a robot hull's own `compute_aabb` is a cheaper, wider one).
+                let rc = &w.colliders()[c];
+                let robot_box = match phaselora_sim::phaselora_urdf::convex_polyhedron(rc.shape()) {
+                    Some(hull) => hull
+                        .compute_aabb(rc.position())
+                        .loosened(rc.contact_skin() + margin),
+                    None => rc.compute_collision_aabb(margin),
+                };
                 for pair in w.narrow_phase().contact_pairs_with(c) {
                     let other = if pair.collider1 == c {
                         pair.collider2

@@ -94,7 +94,7 @@ pub(crate) fn fingerprint(shape: &dyn Shape) -> u64 {
         eat(v.y.to_bits());
         eat(v.z.to_bits());
     };
-    match shape.as_typed_shape() {
+    match phaselora_sim::phaselora_urdf::typed_shape(shape) {
         TypedShape::Cuboid(c) => {
             eat(1);
             eat_vec(c.half_extents, &mut eat);
@@ -145,7 +145,7 @@ pub(crate) fn fingerprint(shape: &dyn Shape) -> u64 {
 /// The triangles of a leaf shape (three vertices each), or `None` for compounds, which the
 /// caller walks part by part.
 pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
-    let mesh = match shape.as_typed_shape() {
+    let mesh = match phaselora_sim::phaselora_urdf::typed_shape(shape) {
         TypedShape::Compound(_) => return None,
         TypedShape::Cuboid(c) => return Some(cuboid(c.half_extents)),
         TypedShape::ConvexPolyhedron(p) => flat(drawn_hull(p)),

@@ -53,6 +53,7 @@ pub use model::{
     RobotDescription,
 };
 pub use rapier_build::hull_simplify::{HULL_TOLERANCE, simplified_hull_points};
+pub use rapier_build::robot_hull::{RobotHull, convex_polyhedron, typed_shape};
 pub use rapier_build::{BuildOptions, Frame, LoadedJoint, LoadedLink, LoadedRobot};
 
 /// Path of the Piper twin URDF inside this repository (for tools and tests run from the workspace).

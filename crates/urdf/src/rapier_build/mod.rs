@@ -23,6 +23,7 @@ mod loaded;
 mod mass;
 mod options;
 mod range;
+pub mod robot_hull;
 mod shapes;
 
 pub use loaded::{Frame, LoadedJoint, LoadedLink, LoadedRobot};

@@ -7,6 +7,7 @@ use std::collections::HashMap;
 use std::sync::Mutex;
 
 use super::hull_simplify::{HULL_TOLERANCE, simplified_hull_points};
+use super::robot_hull::RobotHull;
 use crate::error::UrdfError;
 use crate::mesh::read_stl_vertices;
 use crate::model::Geometry;
@@ -130,7 +131,9 @@ pub(super) fn collider_for(
             // a panic here becomes an error like any other bad mesh.
             let hull = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 simplified_hull_points(&points, HULL_TOLERANCE)
-                    .and_then(|p| ColliderBuilder::convex_hull(&p))
+                    .and_then(|p| SharedShape::convex_hull(&p))
+                    .and_then(|s| s.as_convex_polyhedron().cloned())
+                    .map(|hull| ColliderBuilder::new(SharedShape::new(RobotHull::new(hull))))
             }))
             .map_err(|_| bad("convex hull computation failed".to_string()))?;
             let builder = hull.ok_or_else(|| bad("degenerate convex hull".to_string()))?;
@@ -168,7 +171,7 @@ mod tests {
             SharedShape::convex_hull(&simplified_hull_points(&points, HULL_TOLERANCE).unwrap())
                 .unwrap();
         let (cached, fresh) = (
-            b.shape.as_convex_polyhedron().unwrap(),
+            super::super::robot_hull::convex_polyhedron(&*b.shape.0).unwrap(),
             fresh.as_convex_polyhedron().unwrap(),
         );
         assert_eq!(cached.points(), fresh.points());
