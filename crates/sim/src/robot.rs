@@ -238,27 +238,33 @@ impl Robot {
         gravity: Vector,
     ) -> ArmDynamics {
         let mb = self.multibody(joints);
-        let ndofs = mb.ndofs();
         let n = self.arm.len();
         let g = v3(gravity);
-        // Full joint-space mass matrix M = sum_i J_i^T diag(m_i, I_i) J_i (Jacobians at each
-        // link's centre of mass, world frame), plus the per-dof armature.
-        let mut mass_full = DMatrix::<f64>::zeros(ndofs, ndofs);
-        let mut gravity_full = DVector::<f64>::zeros(ndofs);
-        let mut coriolis_full = DVector::<f64>::zeros(ndofs);
+        // Joint-space mass matrix M = sum_i J_i^T diag(m_i, I_i) J_i (Jacobians at each link's
+        // centre of mass, world frame), plus the per-dof armature, and the gravity and
+        // velocity-product torques, all restricted to the arm's dofs (the rows and columns of
+        // the full-dof sums that the controller reads; a submatrix of a sum of products is the
+        // sum of the products of the submatrices). Accumulated in place: this runs every physics
+        // step.
+        let dofs = &self.arm_dofs;
+        let mut mass = DMatrix::<f64>::zeros(n, n);
+        let mut gravity = DVector::<f64>::zeros(n);
+        let mut coriolis = DVector::<f64>::zeros(n);
         let qd_full = mb.generalized_velocity();
         // Per link (by id, parents first): angular velocity, and the angular and centre-of-mass
         // accelerations the joint velocities cause at zero joint acceleration (J' q').
         let zero = Vector3::zeros();
         let mut kin = vec![(zero, zero, zero); mb.num_links()];
+        // Per arm dof: the link's linear and angular Jacobian columns, and I_w times the latter.
+        let mut lin = vec![zero; n];
+        let mut ang = vec![zero; n];
+        let mut iw_ang = vec![zero; n];
         for link in mb.links() {
             let rb = &bodies[link.rigid_body_handle()];
-            let j = mb.body_jacobian(link.link_id());
-            let jv = DMatrix::<f64>::from_fn(3, ndofs, |r, c| j[(r, c)] as f64);
-            let jw = DMatrix::<f64>::from_fn(3, ndofs, |r, c| j[(r + 3, c)] as f64);
             if !rb.is_dynamic() {
                 continue; // the fixed root: zero Jacobian, infinite inertia
             }
+            let j = mb.body_jacobian(link.link_id());
             let (w, alpha, acc) = velocity_product_accelerations(mb, link, bodies, &kin, qd_full);
             kin[link.link_id()] = (w, alpha, acc);
             let m = rb.mass() as f64;
@@ -271,19 +277,26 @@ impl Robot {
                 let a = v3(*a);
                 iw += a * a.transpose() * i as f64;
             }
-            mass_full += jv.transpose() * &jv * m + jw.transpose() * (iw * &jw);
-            gravity_full -= jv.transpose() * (g * m);
-            coriolis_full +=
-                jv.transpose() * (acc * m) + jw.transpose() * (iw * alpha + w.cross(&(iw * w)));
+            for (c, &d) in dofs.iter().enumerate() {
+                lin[c] = Vector3::new(j[(0, d)] as f64, j[(1, d)] as f64, j[(2, d)] as f64);
+                ang[c] = Vector3::new(j[(3, d)] as f64, j[(4, d)] as f64, j[(5, d)] as f64);
+                iw_ang[c] = iw * ang[c];
+            }
+            let weight = g * m;
+            let lin_force = acc * m;
+            let torque = iw * alpha + w.cross(&(iw * w));
+            for r in 0..n {
+                for c in 0..n {
+                    mass[(r, c)] += lin[r].dot(&lin[c]) * m + ang[r].dot(&iw_ang[c]);
+                }
+                gravity[r] -= lin[r].dot(&weight);
+                coriolis[r] += lin[r].dot(&lin_force) + ang[r].dot(&torque);
+            }
         }
         let armature = mb.armature();
-        for d in 0..ndofs {
-            mass_full[(d, d)] += armature[d] as f64;
+        for (r, &d) in dofs.iter().enumerate() {
+            mass[(r, r)] += armature[d] as f64;
         }
-        let dofs = &self.arm_dofs;
-        let mass = DMatrix::from_fn(n, n, |r, c| mass_full[(dofs[r], dofs[c])]);
-        let gravity = DVector::from_fn(n, |r, _| gravity_full[dofs[r]]);
-        let coriolis = DVector::from_fn(n, |r, _| coriolis_full[dofs[r]]);
 
         let rb = &bodies[self.site_body];
         let site = *rb.position() * self.site_local;
