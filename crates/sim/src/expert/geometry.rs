@@ -25,7 +25,7 @@ fn wxyz_to_xyzw(q: [f32; 4]) -> [f32; 4] {
 }
 
 /// Extreme points of one primitive in its owner's frame.
-fn geom_points(g: &GeomSpec) -> Vec<[f32; 3]> {
+pub(super) fn geom_points(g: &GeomSpec) -> Vec<[f32; 3]> {
     let s = |i: usize| g.size.get(i).copied().unwrap_or(0.0);
     let local: Vec<[f32; 3]> = match g.kind {
         GeomKind::Box => {

@@ -34,6 +34,7 @@ pub mod clearance;
 pub mod contact_skills;
 pub mod front_grasp;
 pub mod geometry;
+pub mod handled;
 pub mod palm;
 pub mod pick_place;
 pub mod plan;
@@ -125,6 +126,7 @@ fn fixture_on_the_way(world: &World, from: [f32; 3], to: [f32; 3]) -> bool {
 pub struct GoalExpert {
     plan: Vec<PlanStep>,
     geometry: BTreeMap<String, ObjectGeometry>,
+    handled: BTreeMap<String, handled::Handled>,
     closing_axis: ClosingAxis,
     min_grasp_height: f32,
     fingertip_reach: f32,
@@ -157,9 +159,13 @@ impl GoalExpert {
             .iter()
             .map(|o| (o.name.clone(), ObjectGeometry::of(o)))
             .collect();
+        let handled = (scene.objects.iter())
+            .filter_map(|o| Some((o.name.clone(), handled::Handled::of(o)?)))
+            .collect();
         Ok(Self {
             plan,
             geometry,
+            handled,
             closing_axis: scene.robot.profile.expert.closing_axis,
             min_grasp_height: scene.robot.profile.expert.min_grasp_height,
             fingertip_reach: scene.robot.profile.expert.fingertip_reach,
@@ -358,8 +364,12 @@ impl GoalExpert {
         };
         let free = |p: [f32; 3]| clearance::fixture_distance(world, p, 0.1);
         let mut view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
-        let target = self.place_target(world, obs, destination, inside, &view)?;
         let base = world.scene().spec.robot.base_position;
+        if let Some(p) = self.handled.get(object) {
+            let closing = obs.gripper_command >= 0.0;
+            p.adjust(&mut view, pose.position, pose.quaternion, &h, closing, [base[0], base[1]]);
+        }
+        let target = self.place_target(world, obs, destination, inside, &view)?;
         // A far destination: while the hand is open, a hollow object is grasped by the rim
         // point nearest the base (once closing, the rim point along the closing direction is
         // that point, so the held grasp stays the same).
