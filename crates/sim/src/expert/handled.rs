@@ -104,13 +104,14 @@ impl Handled {
         [[-x, -y], [-y, x], [y, -x]]
     }
 
-    /// World point of the rim (at the middle of its wall) along `side` (object frame).
-    fn rim_point(&self, position: [f32; 3], quat: [f32; 4], side: [f32; 2]) -> [f32; 3] {
+    /// World point of the wall (at its middle, `depth` below the rim) along `side` (object
+    /// frame).
+    fn rim_point(&self, position: [f32; 3], quat: [f32; 4], side: [f32; 2], depth: f32) -> [f32; 3] {
         let r = self.rim[2] - WALL;
         let local = [
             self.rim[0] + r * side[0],
             self.rim[1] + r * side[1],
-            self.rim[3],
+            self.rim[3] - depth,
         ];
         let w = rotate(quat, local);
         [w[0] + position[0], w[1] + position[1], w[2] + position[2]]
@@ -143,24 +144,32 @@ impl Handled {
             let n = dx.hypot(dy).max(1e-6);
             [dx / n, dy / n]
         };
-        let site = hand.site;
-        let score = |s: [f32; 2]| {
-            if closing {
-                let p = self.rim_point(position, quat, s);
-                -(p[0] - site[0]).hypot(p[1] - site[1])
-            } else {
+        let side = if closing {
+            // Holding (or closing on) the wall: the rim point nearest the site, in the pan's
+            // frame (a pan hanging tilted in the fingers keeps its grasp point at the pads).
+            let [x, y, z, w] = quat;
+            let rel = [
+                hand.site[0] - position[0],
+                hand.site[1] - position[1],
+                hand.site[2] - position[2],
+            ];
+            let l = rotate([-x, -y, -z, w], rel);
+            let (dx, dy) = (l[0] - self.rim[0], l[1] - self.rim[1]);
+            let n = dx.hypot(dy).max(1e-6);
+            [dx / n, dy / n]
+        } else {
+            let score = |s: [f32; 2]| {
                 let d = world_dir(s);
                 d[0] * to_base[0] + d[1] * to_base[1]
-            }
+            };
+            self.sides()
+                .into_iter()
+                .max_by(|a, b| score(*a).total_cmp(&score(*b)))
+                .unwrap_or([-self.handle[0], -self.handle[1]])
         };
-        let side = self
-            .sides()
-            .into_iter()
-            .max_by(|a, b| score(*a).total_cmp(&score(*b)))
-            .unwrap_or([-self.handle[0], -self.handle[1]]);
-        let p = self.rim_point(position, quat, side);
+        let p = self.rim_point(position, quat, side, RIM_DEPTH);
         let d = world_dir(side);
-        let z = (p[2] - RIM_DEPTH).max(view.lo[2] + hand.min_grasp_height);
+        let z = p[2].max(view.lo[2] + hand.min_grasp_height);
         view.grasp = [p[0], p[1], z];
         view.yaw_error =
             crate::scripted::wrap(d[1].atan2(d[0]) - hand.closing_yaw, std::f32::consts::PI);
