@@ -5,6 +5,7 @@
 use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS, step_limit};
 use phaselora::libero_scenes::scene_path;
 use phaselora_gym::{Env, Info, InfoValue};
+use phaselora_sim::expert::handled::Handled;
 use phaselora_sim::expert::{Destination, ExpertError, GoalExpert, Skill};
 use phaselora_sim::{Scene, TabletopEnv};
 use std::path::Path;
@@ -135,4 +136,48 @@ fn the_expert_is_markovian_same_world_same_action() {
         env.step(&x).unwrap();
     }
     assert_eq!(a.act(env.world().unwrap()), b.act(env.world().unwrap()));
+}
+
+#[test]
+fn only_the_frying_pan_has_a_side_handle() {
+    // The handled-object grasp (expert/handled.rs) changes no other LIBERO-90 object.
+    let mut pans = 0;
+    for id in 0..90 {
+        let s = scene("libero_90", id);
+        for o in &s.spec.objects {
+            let h = Handled::of(o);
+            assert_eq!(h.is_some(), o.name.contains("frypan"), "task {id}: {}", o.name);
+            if let Some(h) = h {
+                pans += 1;
+                // The handle sticks out along the pan's +x; the rim is the body's (9-11 cm),
+                // not the bounds of body and handle.
+                assert!(h.handle[0] > 0.99, "{:?}", h.handle);
+                assert!((0.09..0.11).contains(&h.rim[2]), "{:?}", h.rim);
+                assert!(h.rim[0].abs() < 0.02 && h.rim[1].abs() < 0.02, "{:?}", h.rim);
+            }
+        }
+    }
+    // Kitchen scenes 3 (tasks 18-21) and 9 (tasks 40-45).
+    assert_eq!(pans, 10);
+}
+
+#[test]
+fn puts_the_frying_pan_on_the_stove_in_seeded_layout_0() {
+    // LIBERO-90 task 18: 0/20 before the rim grasp of handled objects, 20/20 with it.
+    let s = scene("libero_90", 18);
+    let mut env = TabletopEnv::new(s.clone()).unwrap();
+    env.reset(Some(0), None).unwrap();
+    for _ in 0..WAIT_STEPS {
+        env.step(&DUMMY_ACTION).unwrap();
+    }
+    let mut expert = GoalExpert::for_scene(&s.spec).unwrap();
+    let mut success = false;
+    for _ in 0..step_limit("libero_90").unwrap() {
+        let a = expert.act(env.world().unwrap());
+        if env.step(&a).unwrap().terminated {
+            success = true;
+            break;
+        }
+    }
+    assert!(success, "last {:?}", expert.last());
 }

@@ -18,7 +18,8 @@ use crate::scene::{GeomKind, ObjectSpec, ShapeSpec};
 const HANDLE_HALF_LENGTH: f32 = 0.04;
 /// ... and at most this wide and thick (half sizes, m) ...
 const HANDLE_HALF_WIDTH: f32 = 0.02;
-/// ... lying within this slope of horizontal (its axis' vertical component).
+/// ... lying within this slope of horizontal (its axis' vertical component), along the
+/// direction of its centre from the object's origin.
 const HANDLE_SLOPE: f32 = 0.5;
 /// The body is wider than this in every direction (m): the open hand cannot close across it.
 const WIDE: f32 = 0.1;
@@ -58,7 +59,10 @@ impl Handled {
                 let mut e = [0.0; 3];
                 e[i] = 1.0;
                 let a = rotate(q, e);
-                (len >= HANDLE_HALF_LENGTH && others && a[2].abs() < HANDLE_SLOPE)
+                // Pointing away from the body: along its own position's direction.
+                let (d, ah) = (g.pos[0].hypot(g.pos[1]), a[0].hypot(a[1]));
+                let radial = (a[0] * g.pos[0] + a[1] * g.pos[1]).abs() > 0.9 * d * ah;
+                (len >= HANDLE_HALF_LENGTH && others && a[2].abs() < HANDLE_SLOPE && radial)
                     .then_some((g, len))
             })
             .max_by(|a, b| a.1.total_cmp(&b.1))?;
