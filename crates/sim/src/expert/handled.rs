@@ -25,6 +25,9 @@ const HANDLE_SLOPE: f32 = 0.5;
 const WIDE: f32 = 0.1;
 /// Depth of the grasp site below the rim (m), as for a bowl.
 const RIM_DEPTH: f32 = 0.022;
+/// Depths of the site below the rim at which the pads hold the wall (m): a held pan's grasp
+/// point is the wall point nearest the site within them.
+const HELD_DEPTH: [f32; 2] = [RIM_DEPTH, 0.035];
 /// Inset of the grasp point from the rim's outer radius (m): the middle of the wall.
 const WALL: f32 = 0.008;
 
@@ -148,30 +151,34 @@ impl Handled {
             let n = dx.hypot(dy).max(1e-6);
             [dx / n, dy / n]
         };
-        let side = if closing {
-            // Holding (or closing on) the wall: the rim point nearest the site, in the pan's
-            // frame (a pan hanging tilted in the fingers keeps its grasp point at the pads).
-            let [x, y, z, w] = quat;
-            let rel = [
-                hand.site[0] - position[0],
-                hand.site[1] - position[1],
-                hand.site[2] - position[2],
-            ];
-            let l = rotate([-x, -y, -z, w], rel);
+        // Holding (or closing on) the wall: the wall point nearest the site, in the pan's
+        // frame, at the site's own depth within the band the pads hold (a pan swinging
+        // tilted in the fingers keeps its grasp point at the pads).
+        let [x, y, z, w] = quat;
+        let rel = [
+            hand.site[0] - position[0],
+            hand.site[1] - position[1],
+            hand.site[2] - position[2],
+        ];
+        let l = rotate([-x, -y, -z, w], rel);
+        let (side, depth) = if closing {
             let (dx, dy) = (l[0] - self.rim[0], l[1] - self.rim[1]);
             let n = dx.hypot(dy).max(1e-6);
-            [dx / n, dy / n]
+            let depth = (self.rim[3] - l[2]).clamp(HELD_DEPTH[0], HELD_DEPTH[1]);
+            ([dx / n, dy / n], depth)
         } else {
             let score = |s: [f32; 2]| {
                 let d = world_dir(s);
                 d[0] * to_base[0] + d[1] * to_base[1]
             };
-            self.sides()
+            let side = self
+                .sides()
                 .into_iter()
                 .max_by(|a, b| score(*a).total_cmp(&score(*b)))
-                .unwrap_or([-self.handle[0], -self.handle[1]])
+                .unwrap_or([-self.handle[0], -self.handle[1]]);
+            (side, RIM_DEPTH)
         };
-        let p = self.rim_point(position, quat, side, RIM_DEPTH);
+        let p = self.rim_point(position, quat, side, depth);
         let d = world_dir(side);
         let z = p[2].max(view.lo[2] + hand.min_grasp_height);
         view.grasp = [p[0], p[1], z];
