@@ -146,14 +146,23 @@ fn only_the_frying_pan_has_a_side_handle() {
         let s = scene("libero_90", id);
         for o in &s.spec.objects {
             let h = Handled::of(o);
-            assert_eq!(h.is_some(), o.name.contains("frypan"), "task {id}: {}", o.name);
+            assert_eq!(
+                h.is_some(),
+                o.name.contains("frypan"),
+                "task {id}: {}",
+                o.name
+            );
             if let Some(h) = h {
                 pans += 1;
                 // The handle sticks out along the pan's +x; the rim is the body's (9-11 cm),
                 // not the bounds of body and handle.
                 assert!(h.handle[0] > 0.99, "{:?}", h.handle);
                 assert!((0.09..0.11).contains(&h.rim[2]), "{:?}", h.rim);
-                assert!(h.rim[0].abs() < 0.02 && h.rim[1].abs() < 0.02, "{:?}", h.rim);
+                assert!(
+                    h.rim[0].abs() < 0.02 && h.rim[1].abs() < 0.02,
+                    "{:?}",
+                    h.rim
+                );
             }
         }
     }

@@ -10,7 +10,7 @@
 //! body's centre (the object's origin, which LIBERO's predicates test), not the centre of
 //! the bounds, which the handle moves 8 cm out. All functions of the poses at this step.
 
-use super::geometry::{bounds, geom_points, rotate, RIM_SLICE};
+use super::geometry::{RIM_SLICE, bounds, geom_points, rotate};
 use super::pick_place::{Hand, ObjectView};
 use crate::scene::{GeomKind, ObjectSpec, ShapeSpec};
 
@@ -58,7 +58,9 @@ impl Handled {
                 let (i, len) = (0..3)
                     .map(|i| (i, g.size[i]))
                     .max_by(|a, b| a.1.total_cmp(&b.1))?;
-                let others = (0..3).filter(|&j| j != i).all(|j| g.size[j] <= HANDLE_HALF_WIDTH);
+                let others = (0..3)
+                    .filter(|&j| j != i)
+                    .all(|j| g.size[j] <= HANDLE_HALF_WIDTH);
                 let mut e = [0.0; 3];
                 e[i] = 1.0;
                 let a = rotate(q, e);
@@ -113,7 +115,13 @@ impl Handled {
 
     /// World point of the wall (at its middle, `depth` below the rim) along `side` (object
     /// frame).
-    fn rim_point(&self, position: [f32; 3], quat: [f32; 4], side: [f32; 2], depth: f32) -> [f32; 3] {
+    fn rim_point(
+        &self,
+        position: [f32; 3],
+        quat: [f32; 4],
+        side: [f32; 2],
+        depth: f32,
+    ) -> [f32; 3] {
         let r = self.rim[2] - WALL;
         let local = [
             self.rim[0] + r * side[0],
@@ -127,15 +135,14 @@ impl Handled {
     /// Replaces a view's grasp (a rim point, the fingers across the wall), footprint (the
     /// body's bounds in x and y: the place aims the body's centre) and base (the body's
     /// bottom centre). `closing`: the gripper command is closing (keep the nearest rim
-    /// point); `base`: the robot base (x, y).
+    /// point); `base`: the robot base (its x and y count).
     pub fn adjust(
         &self,
         view: &mut ObjectView,
-        position: [f32; 3],
-        quat: [f32; 4],
+        (position, quat): ([f32; 3], [f32; 4]),
         hand: &Hand,
         closing: bool,
-        base: [f32; 2],
+        base: [f32; 3],
     ) {
         let world_dir = |s: [f32; 2]| {
             let w = rotate(quat, [s[0], s[1], 0.0]);

@@ -367,7 +367,13 @@ impl GoalExpert {
         let base = world.scene().spec.robot.base_position;
         if let Some(p) = self.handled.get(object) {
             let closing = obs.gripper_command >= 0.0;
-            p.adjust(&mut view, pose.position, pose.quaternion, &h, closing, [base[0], base[1]]);
+            p.adjust(
+                &mut view,
+                (pose.position, pose.quaternion),
+                &h,
+                closing,
+                base,
+            );
         }
         let target = self.place_target(world, obs, destination, inside, &view)?;
         // A far destination: while the hand is open, a hollow object is grasped by the rim
