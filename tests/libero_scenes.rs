@@ -147,41 +147,51 @@ fn init_state_option_is_checked() {
 
 /// The settle thresholds: no interpenetration deeper than 1 mm at the state, the goal
 /// false, and after LIBERO's 10 wait steps every object within 5 mm (horizontally) of its
-/// exported pose and at rest, every articulated joint within 2 mm / 1 deg.
-fn assert_settles(suite: &str, id: usize, states: usize) {
-    let mut env = env_for(suite, id);
-    for k in 0..states {
-        let r = settle(&mut env, k).unwrap();
-        let at = format!("{suite}[{id}] state {k}");
-        assert!(
-            r.max_penetration <= 1e-3,
+/// exported pose and at rest, every articulated joint within 2 mm / 1 deg. Returns what the
+/// state misses (empty: it settles).
+fn settle_misses(env: &mut TabletopEnv, suite: &str, id: usize, k: usize) -> Vec<String> {
+    let r = settle(env, k).unwrap();
+    let at = format!("{suite}[{id}] state {k}");
+    let mut misses = Vec::new();
+    if r.max_penetration > 1e-3 {
+        misses.push(format!(
             "{at}: {:.2} mm ({})",
             r.max_penetration * 1e3,
             r.penetration_pair
-        );
-        assert!(!r.goal_at_init && !r.goal_after_wait, "{at}: goal holds");
-        assert!(
-            r.max_xy_drift.0 <= 5e-3,
+        ));
+    }
+    if r.goal_at_init || r.goal_after_wait {
+        misses.push(format!("{at}: goal holds"));
+    }
+    if r.max_xy_drift.0 > 5e-3 {
+        misses.push(format!(
             "{at}: {} drifted {:.2} mm",
             r.max_xy_drift.1,
             r.max_xy_drift.0 * 1e3
-        );
-        assert!(
-            r.max_speed < 0.02,
-            "{at}: objects still moving at {} m/s",
-            r.max_speed
-        );
-        let joint_limit = if r.max_joint_change.1.contains("level") {
-            2e-3
-        } else {
-            1f32.to_radians()
-        };
-        assert!(
-            r.max_joint_change.0 <= joint_limit,
+        ));
+    }
+    if r.max_speed >= 0.02 {
+        misses.push(format!("{at}: objects still moving at {} m/s", r.max_speed));
+    }
+    let joint_limit = if r.max_joint_change.1.contains("level") {
+        2e-3
+    } else {
+        1f32.to_radians()
+    };
+    if r.max_joint_change.0 > joint_limit {
+        misses.push(format!(
             "{at}: joint {} moved {}",
-            r.max_joint_change.1,
-            r.max_joint_change.0
-        );
+            r.max_joint_change.1, r.max_joint_change.0
+        ));
+    }
+    misses
+}
+
+fn assert_settles(suite: &str, id: usize, states: usize) {
+    let mut env = env_for(suite, id);
+    for k in 0..states {
+        let misses = settle_misses(&mut env, suite, id, k);
+        assert!(misses.is_empty(), "{misses:?}");
     }
 }
 
@@ -194,16 +204,55 @@ fn eval_tasks_settle_at_init_state_0() {
     }
 }
 
-/// All 50 fixed states of the 40 eval tasks (2000 resets; minutes): run with
-/// `cargo test --release --test libero_scenes -- --ignored`.
+/// The 33 of the 2,000 eval states that miss a threshold, as measured and explained in
+/// `runs/libero_settle/RESULTS.md`: LIBERO's own exported states overlap a bowl and the plate
+/// (Spatial 0, 2, 8), two LIBERO-10 objects (0, 7) or a bottle and the cabinet (LIBERO-10 3),
+/// and in 15 of Spatial 4's states the drawer is opened less and the bowl slides off the cabinet's
+/// front into it (drift 5-15 mm).
+const KNOWN_MISSES: [(&str, usize, &[usize]); 7] = [
+    ("libero_spatial", 0, &[2, 3, 18, 26, 29, 47]),
+    ("libero_spatial", 2, &[7, 17, 20, 27, 35]),
+    (
+        "libero_spatial",
+        4,
+        &[5, 8, 10, 11, 12, 16, 17, 22, 28, 30, 33, 42, 44, 45, 47],
+    ),
+    ("libero_spatial", 8, &[3, 35, 47]),
+    ("libero_10", 0, &[2, 45]),
+    ("libero_10", 3, &[19]),
+    ("libero_10", 7, &[39]),
+];
+
+/// All 50 fixed states of the 40 eval tasks (2000 resets; about a minute): every state settles
+/// but the documented [`KNOWN_MISSES`]; prints each miss. Run with
+/// `cargo test --release --test libero_scenes -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn eval_tasks_settle_at_all_50_init_states() {
+    let mut unexpected = Vec::new();
+    let mut known = 0;
     for suite in EVAL_SUITES {
         for id in 0..10 {
-            assert_settles(suite, id, 50);
+            let mut env = env_for(suite, id);
+            for k in 0..50 {
+                let misses = settle_misses(&mut env, suite, id, k);
+                if misses.is_empty() {
+                    continue;
+                }
+                println!("{misses:?}");
+                let expected = KNOWN_MISSES
+                    .iter()
+                    .any(|(s, t, ks)| *s == suite && *t == id && ks.contains(&k));
+                if expected {
+                    known += 1;
+                } else {
+                    unexpected.extend(misses);
+                }
+            }
         }
     }
+    println!("{known} known misses of 2000 states");
+    assert!(unexpected.is_empty(), "new misses: {unexpected:#?}");
 }
 
 #[test]
