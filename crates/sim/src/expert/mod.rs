@@ -34,6 +34,7 @@ pub mod clearance;
 pub mod contact_skills;
 pub mod front_grasp;
 pub mod geometry;
+pub mod make_room;
 pub mod palm;
 pub mod pick_place;
 pub mod plan;
@@ -216,10 +217,17 @@ impl GoalExpert {
         });
         let [tx, ty] = tilt_error(q, axis, reference);
         let frame = rotation_columns(q);
-        let step = self.plan.iter().position(|s| {
-            !world.predicate_holds(&s.goal)
-                && !s.unless.as_ref().is_some_and(|u| world.predicate_holds(u))
-        });
+        let holds = |g: &crate::scene::PredicateSpec| {
+            if g.predicate == make_room::PREDICATE {
+                make_room::holds(world, &obs, &self.geometry, g)
+            } else {
+                world.predicate_holds(g)
+            }
+        };
+        let step = self
+            .plan
+            .iter()
+            .position(|s| !holds(&s.goal) && !s.unless.as_ref().is_some_and(holds));
         let Some(i) = step else {
             self.last = None;
             return self.finish([0.0, 0.0, 0.0, tx, ty, 0.0, -1.0], false);

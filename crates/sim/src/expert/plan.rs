@@ -7,7 +7,9 @@
 //! implied `open` of that site right before it, active only while the `in` goal does not hold
 //! (so that closing the drawer afterwards does not re-open it). The expert executes the first
 //! active skill whose predicate does not hold yet, so the plan is re-evaluated from the scene
-//! every step and holds no memory. `on(A, region)` goals of instructions that start with
+//! every step and holds no memory. An object that goes into a drawer and stands under the
+//! drawer's open footprint is first moved out from under it, before the drawer is opened
+//! ([`super::make_room`]). `on(A, region)` goals of instructions that start with
 //! "push" are pushes, not pick-and-place.
 
 use crate::scene::{PredicateSpec, SceneFile};
@@ -23,6 +25,14 @@ pub enum Destination {
     Site(String),
     /// Anywhere on a fixture.
     Fixture(String),
+    /// Out from under the open footprint of the drawer `site` rides on, onto the table
+    /// ([`make_room`](super::make_room)); `object` is the one moved.
+    Clear {
+        /// The drawer compartment.
+        site: String,
+        /// The object moved (the other objects are kept clear of).
+        object: String,
+    },
 }
 
 /// One skill of a plan.
@@ -195,6 +205,40 @@ pub fn plan(scene: &SceneFile) -> Result<Vec<PlanStep>, PlanError> {
             });
         }
         out.push(s);
+    }
+    // Making room under a drawer: an object that goes into a drawer is moved out from under
+    // the drawer's open footprint before the drawer is opened (skipped once it is open).
+    let mut i = 0;
+    while i < out.len() {
+        if let Skill::PickPlace {
+            object,
+            destination: Destination::Site(site),
+            inside: true,
+        } = &out[i].skill
+            && super::make_room::is_drawer_site(scene, site)
+            && let Some(k) = out[..i]
+                .iter()
+                .position(|p| p.goal.predicate == "open" && p.goal.args.first() == Some(site))
+        {
+            let step = PlanStep {
+                goal: PredicateSpec {
+                    predicate: super::make_room::PREDICATE.into(),
+                    args: vec![object.clone(), site.clone()],
+                },
+                skill: Skill::PickPlace {
+                    object: object.clone(),
+                    destination: Destination::Clear {
+                        site: site.clone(),
+                        object: object.clone(),
+                    },
+                    inside: false,
+                },
+                unless: Some(out[k].goal.clone()),
+            };
+            out.insert(k, step);
+            i += 1;
+        }
+        i += 1;
     }
     Ok(out)
 }

@@ -76,6 +76,20 @@ impl GoalExpert {
                 };
                 (xy, surface, (0.5 * half).clamp(0.005, 0.02))
             }
+            Destination::Clear { site, object } => {
+                // Out from under the open drawer, onto the table (`make_room`).
+                let open = super::make_room::open_footprint(world, site)?;
+                let others = self.obstacles(obs, object);
+                let base = spec.robot.base_position;
+                let xy = super::make_room::spot(
+                    (held.lo, held.hi),
+                    open,
+                    &others,
+                    [base[0], base[1]],
+                    self.far_reach,
+                );
+                (xy, table, 0.01)
+            }
             Destination::Fixture(name) => {
                 let f = world.fixtures().iter().find(|f| &f.name == name)?;
                 let (lo, hi) = bounds(
