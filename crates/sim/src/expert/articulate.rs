@@ -207,6 +207,21 @@ pub struct Handle {
     pub bottom: f32,
 }
 
+/// Pitch of the approach axis towards the cabinet while a drawer is pushed in (rad): the
+/// wrist stays that much back from the drawer's front (LIBERO-10 3: pushing the bottom
+/// drawer's low handle with the hand vertical, the forearm met the cabinet's top edge with the
+/// drawer 5 cm short of closed).
+pub const PUSH_PITCH: f32 = 0.35;
+
+/// The downward unit axis `down` turned by `pitch` towards `-out` (into the cabinet whose
+/// drawer opens along the horizontal unit `out`).
+pub fn pitched(down: [f32; 3], out: [f32; 2], pitch: f32) -> [f32; 3] {
+    let (c, s) = (pitch.cos(), pitch.sin());
+    let v = [c * down[0] - s * out[0], c * down[1] - s * out[1], c * down[2]];
+    let n = dot(v, v).sqrt().max(1e-6);
+    v.map(|x| x / n)
+}
+
 /// The handle of a slide part: the boxes within 6 mm of the part's outermost point along the
 /// opening direction.
 pub fn handle(view: &PartView, open_sign: f32) -> Option<Handle> {

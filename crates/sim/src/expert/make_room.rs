@@ -33,6 +33,9 @@ const AIM: f32 = 0.012;
 pub const OBJECT_GAP: f32 = 0.03;
 /// Largest move (m).
 const MAX_MOVE: f32 = 0.2;
+/// How far towards its front an object put into a drawer is aimed from the compartment's
+/// centre (m; at most to 2 cm inside the compartment's front edge).
+pub const FRONT_SHIFT: f32 = 0.03;
 /// The hand counts as away from the set-down object once the site is this far above its top
 /// or outside its footprint grown by it (m).
 const HAND_AWAY: f32 = 0.05;
@@ -175,6 +178,35 @@ pub fn holds(
         && s[1] < hi[1] + HAND_AWAY
         && s[2] < hi[2] + HAND_AWAY;
     !near
+}
+
+/// The horizontal unit direction the drawer `site` rides on opens along; `None` when the
+/// site is no drawer.
+pub fn drawer_out(world: &World, site: &str) -> Option<[f32; 2]> {
+    if !is_drawer_site(&world.scene().spec, site) {
+        return None;
+    }
+    let pg = part_goal(world, "open", site).or_else(|| part_goal(world, "close", site))?;
+    let view = part_view(world, &pg.fixture, &pg.joint)?;
+    let s = pg.open_sign?;
+    let out = [view.axis[0] * s, view.axis[1] * s];
+    let n = out[0].hypot(out[1]);
+    (n > 1e-3).then(|| [out[0] / n, out[1] / n])
+}
+
+/// For a hollow object going into the drawer `site` (destination), a point whose direction
+/// from the object `c` (x, y) is across the drawer's opening direction, on the side of the
+/// robot `base`: the rim grasp nearest it closes parallel to the drawer's front, so that the
+/// 20 cm palm lies along the front and not into the cabinet above a lower drawer (LIBERO-10
+/// 3: closing along the opening direction, the palm's far end meets the closed middle
+/// drawer's front while the bowl is carried over the open bottom one). `None` when the site
+/// is no drawer.
+pub fn across_drawer(world: &World, site: &str, c: [f32; 2], base: [f32; 2]) -> Option<[f32; 2]> {
+    let out = drawer_out(world, site)?;
+    let lat = [-out[1], out[0]];
+    let toward = lat[0] * (base[0] - c[0]) + lat[1] * (base[1] - c[1]);
+    let k = if toward >= 0.0 { 10.0 } else { -10.0 };
+    Some([c[0] + k * lat[0], c[1] + k * lat[1]])
 }
 
 #[cfg(test)]

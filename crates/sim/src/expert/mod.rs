@@ -376,8 +376,21 @@ impl GoalExpert {
         let r = |x: f32, y: f32| (x - base[0]).hypot(y - base[1]);
         let r_dest = r(target.xy[0], target.xy[1]);
         let far = r_dest > self.far_reach && r_dest > r(pose.position[0], pose.position[1]);
-        if g.hollow && far && obs.gripper_command < 0.0 {
-            h.near_base = Some([base[0], base[1]]);
+        // Into a drawer: the rim grasp closes along the drawer's front ([`make_room`]).
+        let side = match destination {
+            Destination::Site(site) if !far => make_room::across_drawer(
+                world,
+                site,
+                [pose.position[0], pose.position[1]],
+                [base[0], base[1]],
+            ),
+            _ => far.then_some([base[0], base[1]]),
+        };
+        if g.hollow
+            && obs.gripper_command < 0.0
+            && let Some(b) = side
+        {
+            h.near_base = Some(b);
             view = pick_place::view(g, pose.position, pose.quaternion, &h, &obstacles, &free);
         }
         self.last_target = Some([
@@ -440,7 +453,19 @@ impl GoalExpert {
                 let turn = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
                 (front_grasp::pull(hand, &h, turn), Some(e))
             } else {
-                (contact_skills::push_in(hand, &h), None)
+                // Pushed in with the fingers pitched towards the cabinet: the wrist and the
+                // forearm stay back from its front and top ([`articulate::PUSH_PITCH`]).
+                let cmd = contact_skills::push_in(hand, &h);
+                let down = self.reference_axis.map_or([0.0, 0.0, -1.0], |r| r.1);
+                let want = articulate::pitched(down, h.out, articulate::PUSH_PITCH);
+                let c = frame[axis.0];
+                let a = [axis.1 * c[0], axis.1 * c[1], axis.1 * c[2]];
+                let e = [
+                    a[1] * want[2] - a[2] * want[1],
+                    a[2] * want[0] - a[0] * want[2],
+                    cmd.yaw_error,
+                ];
+                (cmd, Some(e))
             })
         } else {
             let (_, _, radius, _) = articulate::push_point(&view, pg.sign)?;
