@@ -211,7 +211,7 @@ pub struct Handle {
 /// wrist stays that much back from the drawer's front (LIBERO-10 3: pushing the bottom
 /// drawer's low handle with the hand vertical, the forearm met the cabinet's top edge with the
 /// drawer 5 cm short of closed).
-pub const PUSH_PITCH: f32 = 0.35;
+pub const PUSH_PITCH: f32 = 0.5;
 
 /// The downward unit axis `down` turned by `pitch` towards `-out` (into the cabinet whose
 /// drawer opens along the horizontal unit `out`).

@@ -149,9 +149,11 @@ pub fn spot(
     best.map_or(c, |b| b.2)
 }
 
-/// Whether the make-room goal `clear_of(object, site)` holds: the drawer is open already, or
-/// the object does not stand under its open footprint and the hand is away from it (above
-/// its top by [`HAND_AWAY`] or outside its footprint grown by that much).
+/// Whether the make-room goal `clear_of(object, site)` holds: the drawer is open already, the
+/// object is too tall to stand under it or stands above its bottom, or it does not stand
+/// under its open footprint and, if it is just clear of it (where this step sets it down),
+/// the hand is away from it (above its top by [`HAND_AWAY`] or outside its footprint grown
+/// by that much).
 pub fn holds(
     world: &World,
     obs: &Observation,
@@ -168,8 +170,19 @@ pub fn holds(
         return true;
     };
     let (lo, hi) = g.world_bounds(pose.position, pose.quaternion);
+    // An object too tall to stand under the drawer, or above its bottom (in it, on the
+    // cabinet), is none of this step's business.
+    let table = world.scene().spec.table.top_height;
+    if hi[2] - lo[2] >= open.0[2] - table || lo[2] >= open.0[2] {
+        return true;
+    }
     if under((lo, hi), open) {
         return false;
+    }
+    // Clear: only one standing just clear of the drawer (where this step sets it down, or
+    // held on the way there) waits for the hand to leave it.
+    if separation((lo, hi), open) > CLEAR + AIM + 0.03 {
+        return true;
     }
     let s = obs.grasp_site_position;
     let near = s[0] > lo[0] - HAND_AWAY
