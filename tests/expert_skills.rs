@@ -4,7 +4,9 @@
 //! cuboid from the blue plate (Piper), and the shipped Piper initial states, and LIBERO-10
 //! task 2 (knob on, then the moka pot), and two LIBERO-object picks that used to fail: the
 //! flat cream cheese beside a lying can (the palm sat on the can) and the milk carton (it
-//! stayed on the opened fingers). All run in about a second in release.
+//! stayed on the opened fingers), and the drawer tasks: the bowl moved from under the top
+//! drawer before it is opened (LIBERO-goal 3) and put into the bottom drawer, which is then
+//! pushed shut (LIBERO-10 3). All run in about a second in release.
 
 use phaselora::eval::{DUMMY_ACTION, WAIT_STEPS, step_limit};
 use phaselora::libero_scenes::scene_path;
@@ -60,6 +62,54 @@ fn pulls_the_middle_drawer_open_by_a_front_grasp_of_its_handle() {
     let (ok, steps, phases) = episode(s, 0, step_limit("libero_goal").unwrap());
     assert!(ok, "not open after {steps} steps; phases {phases:?}");
     assert!(phases.contains(&Phase::Pull), "{phases:?}");
+}
+
+#[test]
+fn moves_the_bowl_from_under_the_top_drawer_then_opens_it_and_puts_the_bowl_in() {
+    // LIBERO-goal 3, state 0: the open top drawer would overhang the bowl (every rim grasp's
+    // palm met the drawer's wall): the bowl is set down clear of it first (plan step 0, a
+    // release), then the drawer is pulled open (step 1) and the bowl put in (step 2).
+    let s = scene("scenes/libero", "libero_goal", 3);
+    let mut env = TabletopEnv::new(s.clone()).unwrap();
+    let mut opts = Info::new();
+    opts.insert("init_state".into(), InfoValue::Int(0));
+    env.reset(Some(0), Some(&opts)).unwrap();
+    for _ in 0..WAIT_STEPS {
+        env.step(&DUMMY_ACTION).unwrap();
+    }
+    let mut expert = GoalExpert::for_scene(&s.spec).unwrap();
+    let mut seen = Vec::new();
+    let mut ok = false;
+    for _ in 0..step_limit("libero_goal").unwrap() {
+        let a = expert.act(env.world().unwrap());
+        if let Some(l) = expert.last()
+            && seen.last() != Some(&l)
+        {
+            seen.push(l);
+        }
+        if env.step(&a).unwrap().terminated {
+            ok = true;
+            break;
+        }
+    }
+    assert!(ok, "not in the drawer; (step, phase) seen {seen:?}");
+    let first = |step: usize, phase: Phase| seen.iter().position(|&l| l == (step, phase));
+    let (set_down, pulled) = (first(0, Phase::Release), first(1, Phase::Pull));
+    assert!(
+        set_down.is_some() && pulled.is_some() && set_down < pulled,
+        "{seen:?}"
+    );
+}
+
+#[test]
+fn puts_the_bowl_in_the_bottom_drawer_and_pushes_it_shut() {
+    // LIBERO-10 3, state 0: the rim grasp closes along the drawer's front (the palm clear of
+    // the middle drawer above), and the drawer is pushed in with the fingers pitched towards
+    // the cabinet (the forearm clear of its top).
+    let s = scene("scenes/libero", "libero_10", 3);
+    let (ok, steps, phases) = episode(s, 0, step_limit("libero_10").unwrap());
+    assert!(ok, "not done after {steps} steps; phases {phases:?}");
+    assert!(phases.contains(&Phase::Push), "{phases:?}");
 }
 
 #[test]

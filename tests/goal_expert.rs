@@ -65,18 +65,33 @@ fn goals_without_a_skill_are_refused_with_the_reason() {
 
 #[test]
 fn into_a_drawer_opens_it_first_and_pushes_are_pushes() {
-    // LIBERO-goal 3's goal is in(bowl, top drawer) alone: an implied open comes first.
+    // LIBERO-goal 3: open(top drawer) & in(bowl, top drawer): the bowl is first moved out
+    // from under the drawer's open footprint (skipped once the drawer is open), then the
+    // drawer is opened, then the bowl goes in.
     let plan = phaselora_sim::expert::plan::plan(&scene("libero_goal", 3).spec).unwrap();
-    assert_eq!(plan.len(), 2);
-    assert_eq!(plan[0].goal.predicate, "open");
-    assert_eq!(plan[0].goal.args, ["wooden_cabinet_1_top_region"]);
-    // LIBERO-10 3: in(bowl, bottom drawer) & close: an implied open, skipped once the bowl is
-    // in, then in, then close.
+    let names: Vec<&str> = plan.iter().map(|p| p.goal.predicate.as_str()).collect();
+    assert_eq!(names, ["clear_of", "open", "in"], "{names:?}");
+    assert_eq!(plan[1].goal.args, ["wooden_cabinet_1_top_region"]);
+    let unless = plan[0].unless.as_ref().expect("skipped once open");
+    assert_eq!(
+        (unless.predicate.as_str(), &unless.args),
+        ("open", &plan[1].goal.args)
+    );
+    assert!(matches!(
+        &plan[0].skill,
+        Skill::PickPlace {
+            destination: Destination::Clear { .. },
+            inside: false,
+            ..
+        }
+    ));
+    // LIBERO-10 3: in(bowl, bottom drawer) & close: make room, an implied open (skipped once
+    // the bowl is in), then in, then close.
     let plan = phaselora_sim::expert::plan::plan(&scene("libero_10", 3).spec).unwrap();
     let names: Vec<&str> = plan.iter().map(|p| p.goal.predicate.as_str()).collect();
-    assert_eq!(names, ["open", "in", "close"], "{names:?}");
+    assert_eq!(names, ["clear_of", "open", "in", "close"], "{names:?}");
     assert_eq!(
-        plan[0].unless.as_ref().map(|u| u.predicate.as_str()),
+        plan[1].unless.as_ref().map(|u| u.predicate.as_str()),
         Some("in")
     );
     // "push the plate to the front of the stove" is a push.

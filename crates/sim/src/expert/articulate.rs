@@ -217,7 +217,11 @@ pub const PUSH_PITCH: f32 = 0.5;
 /// drawer opens along the horizontal unit `out`).
 pub fn pitched(down: [f32; 3], out: [f32; 2], pitch: f32) -> [f32; 3] {
     let (c, s) = (pitch.cos(), pitch.sin());
-    let v = [c * down[0] - s * out[0], c * down[1] - s * out[1], c * down[2]];
+    let v = [
+        c * down[0] - s * out[0],
+        c * down[1] - s * out[1],
+        c * down[2],
+    ];
     let n = dot(v, v).sqrt().max(1e-6);
     v.map(|x| x / n)
 }

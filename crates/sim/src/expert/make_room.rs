@@ -255,7 +255,10 @@ mod tests {
         let far = ([-0.3, 0.1, 0.9], [-0.16, 0.24, 0.955]);
         assert!(!under(far, DRAWER));
         let p = spot(far, DRAWER, &[], [-0.66, 0.0], 0.62);
-        assert!((p[0] + 0.23).abs() < 1e-5 && (p[1] - 0.17).abs() < 1e-5, "{p:?}");
+        assert!(
+            (p[0] + 0.23).abs() < 1e-5 && (p[1] - 0.17).abs() < 1e-5,
+            "{p:?}"
+        );
         let inside = ([0.0, -0.2, 1.06], [0.14, -0.06, 1.11]);
         assert!(!under(inside, DRAWER));
     }

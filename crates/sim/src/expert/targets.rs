@@ -66,7 +66,8 @@ impl GoalExpert {
                 let mut xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
                 // Into a drawer: towards its front, out from under the cabinet above it.
                 if let Some(out) = super::make_room::drawer_out(world, name).filter(|_| inside) {
-                    let half = 0.5 * ((hi[0] - lo[0]) * out[0].abs() + (hi[1] - lo[1]) * out[1].abs());
+                    let half =
+                        0.5 * ((hi[0] - lo[0]) * out[0].abs() + (hi[1] - lo[1]) * out[1].abs());
                     let d = (half - 0.02).clamp(0.0, super::make_room::FRONT_SHIFT);
                     xy = [xy[0] + d * out[0], xy[1] + d * out[1]];
                 }
