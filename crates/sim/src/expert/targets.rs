@@ -117,7 +117,10 @@ impl GoalExpert {
         // Balls roll off when dropped: lowered until they touch. Anything else set down on a
         // surface is lowered onto it (aiming a little below: contact stops the arm); things
         // dropped into a container are released 1 cm above its opening.
-        let set_down = !inside && !held.ball;
+        // Into a drawer: set down level on its floor too (a bowl hanging from its rim, dropped,
+        // landed on the drawer's front wall, LIBERO-10 3).
+        let drawer = matches!(destination, Destination::Site(n) if super::make_room::is_drawer_site(spec, n));
+        let set_down = (!inside || drawer) && !held.ball;
         let drop = surface + if held.ball { 0.0 } else { 0.01 };
         let release_bottom = if set_down { surface - 0.005 } else { drop };
         // Picked from inside a drawer or compartment: carried 2 cm above its walls.
