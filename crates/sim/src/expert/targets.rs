@@ -63,7 +63,14 @@ impl GoalExpert {
                     [r[0] + t.x, r[1] + t.y, r[2] + t.z]
                 });
                 let (lo, hi) = bounds(corners);
-                let xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+                let mut xy = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+                // Into a drawer: towards its front, out from under the cabinet above it.
+                if let Some(out) = super::make_room::drawer_out(world, name).filter(|_| inside) {
+                    let half =
+                        0.5 * ((hi[0] - lo[0]) * out[0].abs() + (hi[1] - lo[1]) * out[1].abs());
+                    let d = (half - 0.02).clamp(0.0, super::make_room::FRONT_SHIFT);
+                    xy = [xy[0] + d * out[0], xy[1] + d * out[1]];
+                }
                 let half = 0.5 * (hi[0] - lo[0]).min(hi[1] - lo[1]);
                 // A thin site is a surface; a deep one on an object (basket) is dropped
                 // into from above its top; a deep one on a fixture (drawer, microwave) is
@@ -75,6 +82,20 @@ impl GoalExpert {
                     lo[2] + 0.02
                 };
                 (xy, surface, (0.5 * half).clamp(0.005, 0.02))
+            }
+            Destination::Clear { site, object } => {
+                // Out from under the open drawer, onto the table (`make_room`).
+                let open = super::make_room::open_footprint(world, site)?;
+                let others = self.obstacles(obs, object);
+                let base = spec.robot.base_position;
+                let xy = super::make_room::spot(
+                    (held.lo, held.hi),
+                    open,
+                    &others,
+                    [base[0], base[1]],
+                    self.far_reach,
+                );
+                (xy, table, 0.01)
             }
             Destination::Fixture(name) => {
                 let f = world.fixtures().iter().find(|f| &f.name == name)?;
@@ -96,7 +117,10 @@ impl GoalExpert {
         // Balls roll off when dropped: lowered until they touch. Anything else set down on a
         // surface is lowered onto it (aiming a little below: contact stops the arm); things
         // dropped into a container are released 1 cm above its opening.
-        let set_down = !inside && !held.ball;
+        // Into a drawer: set down level on its floor too (a bowl hanging from its rim, dropped,
+        // landed on the drawer's front wall, LIBERO-10 3).
+        let drawer = matches!(destination, Destination::Site(n) if super::make_room::is_drawer_site(spec, n));
+        let set_down = (!inside || drawer) && !held.ball;
         let drop = surface + if held.ball { 0.0 } else { 0.01 };
         let release_bottom = if set_down { surface - 0.005 } else { drop };
         // Picked from inside a drawer or compartment: carried 2 cm above its walls.
