@@ -6,7 +6,8 @@
 //! (nearly) along the closing axis and the pads hold it. So the grasp is the body's rim, at
 //! one of three fixed points in the pan's frame (opposite the handle, or beside it either
 //! way), the fingers across the wall: with the hand open, the point facing the robot base;
-//! once closing, the one nearest the site (the held grasp stays the same). The place aims the
+//! once closing, the wall point nearest the site in the pan's frame (the held grasp stays
+//! the same while the pan tilts in the fingers). The place aims the
 //! body's centre (the object's origin, which LIBERO's predicates test), not the centre of
 //! the bounds, which the handle moves 8 cm out. All functions of the poses at this step.
 
