@@ -97,6 +97,12 @@ const SET_DOWN_SETTLED: f32 = 0.015;
 /// Horizontal error to the destination within which an arm that has stopped lowers and sets
 /// the object down anyway (m); LIBERO's `on` check allows 3 cm.
 const STALLED_PLACE: f32 = 0.02;
+/// Distance of the site beyond the profile's `far_reach` from the robot base (m) past which a
+/// held object within [`STALLED_PLACE`] of its destination is set down whether or not the arm
+/// has stopped: out there the arm is at its elbow-straight limit, no horizontal command moves
+/// it, and the stretched OSC rocks the site up and down by about 1 cm, so the arm never counts
+/// as settled (LIBERO-Spatial 6 state 25: 1.5 cm off the plate for 130 steps).
+const REACH_EDGE: f32 = 0.12;
 const TOLERANCE: f32 = 0.006;
 const XY_DESCEND: f32 = 0.008;
 const XY_REAPPROACH: f32 = 0.02;
@@ -363,7 +369,8 @@ pub fn decide(
         };
         // An arm stopped short of the destination (the edge of its workspace): set the object
         // down where it is if that is close enough.
-        let stalled = settled && off_xy < STALLED_PLACE;
+        let edge = (site[0] - t.base[0]).hypot(site[1] - t.base[1]) > t.far_reach + REACH_EDGE;
+        let stalled = (settled || edge) && off_xy < STALLED_PLACE;
         if down && (off_xy < t.tolerance || (t.set_down && stalled)) {
             (Phase::Release, site, -1.0)
         } else if off_xy < 0.01 || (off_xy < 0.03 && low) || stalled {
