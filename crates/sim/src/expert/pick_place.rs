@@ -81,6 +81,8 @@ pub struct ObjectView {
     pub clearance: f32,
     /// A ball (it rolls: released only once it touches down).
     pub ball: bool,
+    /// Grasped by its rim (hollow).
+    pub rim: bool,
     /// World position of the bottom of the object's footprint centre (its own frame's
     /// bounding-box bottom centre): below the middle of the object even when it hangs tilted.
     pub base: [f32; 3],
@@ -311,6 +313,7 @@ pub fn view(
         yaw_error,
         clearance: reach - 0.003 - half,
         ball: geometry.ball,
+        rim: geometry.hollow,
         base: geometry.base(position, quat),
         pass_z: pass_over(
             [site[0], site[1]],
@@ -431,7 +434,12 @@ pub fn decide(
             // (no xy correction works while it touches), so go back up first.
             let low = site[2] < o.hi[2] + 0.01;
             let pushing = low && err_xy > (o.clearance + 0.002).max(0.006);
-            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < XY_DESCEND)
+            // A rim grasp at the reach edge, stopped short: the open fingers straddle the wall
+            // within the rim's clearance (LIBERO-Spatial 6, bowls 0.80 m out: the site stalls
+            // 1.3 cm short with the palm on the rim and no command moves it).
+            let edge = (site[0] - t.base[0]).hypot(site[1] - t.base[1]) > t.far_reach + REACH_EDGE;
+            let close_xy = if o.rim && edge { settled_xy } else { XY_DESCEND };
+            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < close_xy)
             {
                 (Phase::Close, o.grasp, 1.0)
             } else if over && aligned {
