@@ -111,7 +111,7 @@ const XY_REAPPROACH: f32 = 0.02;
 const CLOSE_RADIUS: f32 = 0.02;
 const SETTLED_REACH: f32 = 0.02;
 const HOLD_RADIUS: f32 = 0.035;
-const EMPTY_OPENING: f32 = 0.0015;
+const EMPTY_OPENING: f32 = 0.001;
 const SETTLED: f32 = 0.05;
 /// Horizontal error that counts as over the grasp point once the arm has settled (m).
 const XY_SETTLED: f32 = 0.015;
