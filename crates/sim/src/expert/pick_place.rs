@@ -446,8 +446,7 @@ pub fn decide(
             let low = site[2] < o.hi[2] + 0.01;
             let pushing = low && err_xy > (o.clearance + 0.002).max(0.006);
             let close_xy = if rim_edge { settled_xy } else { XY_DESCEND };
-            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < close_xy)
-            {
+            if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < close_xy) {
                 (Phase::Close, o.grasp, 1.0)
             } else if over && aligned {
                 (Phase::Descend, o.grasp, -1.0)
@@ -473,3 +472,6 @@ pub fn decide(
         }
     }
 }
+
+#[cfg(test)]
+mod tests;
