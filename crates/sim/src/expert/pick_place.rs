@@ -345,8 +345,6 @@ pub fn decide(
         o.lo[2],
     ];
     let dest = [t.xy[0], t.xy[1], t.release_bottom];
-    // At the edge of the workspace (the elbow straight): see [`REACH_EDGE`].
-    let edge = xy(site, [t.base[0], t.base[1], 0.0]) > t.far_reach + REACH_EDGE;
     let off_xy = xy(centre, dest);
     let to_grasp = dist(o.grasp, site);
     let closed = obs.gripper_command >= 0.999;
@@ -374,6 +372,7 @@ pub fn decide(
         };
         // An arm stopped short of the destination (the edge of its workspace): set the object
         // down where it is if that is close enough.
+        let edge = (site[0] - t.base[0]).hypot(site[1] - t.base[1]) > t.far_reach + REACH_EDGE;
         let stalled = (settled || edge) && off_xy < STALLED_PLACE;
         if down && (off_xy < t.tolerance || (t.set_down && stalled)) {
             (Phase::Release, site, -1.0)
@@ -428,24 +427,22 @@ pub fn decide(
             let aligned = o.yaw_error.abs() < YAW_ALIGNED || (settled && o.yaw_error.abs() < 0.15);
             // Descend only while a finger cannot land on the object: tight objects (cans
             // nearly as wide as the open hand) need the site within their clearance.
+            let descend_xy = (o.clearance - 0.002).clamp(0.002, XY_DESCEND);
             let settled_xy = (o.clearance - 0.001).clamp(0.003, XY_SETTLED);
-            // A rim grasp at the reach edge, where the site stalls short of its goal and no
-            // horizontal command moves it (the elbow straight): the open fingers straddle the
-            // wall within the rim's clearance, so it descends and closes within
-            // `settled_xy` (LIBERO-Spatial 6, bowls 0.80 m out: the site stalled 1.3 cm short
-            // with the palm on the rim; Spatial 4, a bowl in the drawer 0.74 m out, 1 cm short).
-            let rim_edge = o.rim && edge;
-            let descend_xy = if rim_edge {
-                settled_xy
-            } else {
-                (o.clearance - 0.002).clamp(0.002, XY_DESCEND)
-            };
             let over = err_xy < descend_xy || (settled && err_xy < settled_xy);
             // Low beside the object and off by more than the clearance: a finger would push it
             // (no xy correction works while it touches), so go back up first.
             let low = site[2] < o.hi[2] + 0.01;
             let pushing = low && err_xy > (o.clearance + 0.002).max(0.006);
-            let close_xy = if rim_edge { settled_xy } else { XY_DESCEND };
+            // A rim grasp at the reach edge, stopped short: the open fingers straddle the wall
+            // within the rim's clearance (LIBERO-Spatial 6, bowls 0.80 m out: the site stalls
+            // 1.3 cm short with the palm on the rim and no command moves it).
+            let edge = (site[0] - t.base[0]).hypot(site[1] - t.base[1]) > t.far_reach + REACH_EDGE;
+            let close_xy = if o.rim && edge {
+                settled_xy
+            } else {
+                XY_DESCEND
+            };
             if to_grasp < TOLERANCE || (settled && to_grasp < SETTLED_REACH && err_xy < close_xy) {
                 (Phase::Close, o.grasp, 1.0)
             } else if over && aligned {
