@@ -51,3 +51,26 @@ pub fn rim_top(world: &World, lo: [f32; 3], hi: [f32; 3]) -> Option<f32> {
     }
     top
 }
+
+/// Heights above the site of the hand's points checked against fixtures on a descending way
+/// across (m): the palm, the top of the hand and the wrist (link 7).
+const HAND_POINTS: [f32; 3] = [0.04, 0.09, 0.14];
+/// Distance from a fixture below which a hand point on the way counts as sweeping into it (m).
+const HAND_CLEAR: f32 = 0.03;
+
+/// Whether the open hand, moving in a straight line from the site `from` to `to` (down and
+/// across), passes within [`HAND_CLEAR`] of a fixture with its palm, its top or its wrist,
+/// at 8 points of the way (not the start).
+pub fn fixture_on_the_way(world: &World, from: [f32; 3], to: [f32; 3]) -> bool {
+    (1..=8).any(|k| {
+        let t = k as f32 / 8.0;
+        HAND_POINTS.iter().any(|h| {
+            let p = [
+                from[0] + t * (to[0] - from[0]),
+                from[1] + t * (to[1] - from[1]),
+                from[2] + t * (to[2] - from[2]) + h,
+            ];
+            fixture_distance(world, p, 0.1) < HAND_CLEAR
+        })
+    })
+}

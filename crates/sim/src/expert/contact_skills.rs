@@ -6,6 +6,7 @@
 
 use super::articulate::{Handle, PartView, push_point};
 use super::pick_place::Phase;
+use crate::{Observation, World};
 
 /// The hand at this step.
 #[derive(Debug, Clone, Copy)]
@@ -232,6 +233,36 @@ pub fn push_object(
         goal: approach(site, pp, hi[2] + 0.06, 0.01),
         gripper: 1.0,
         yaw_error: across(hand, u),
+    }
+}
+
+/// The push skill of the expert: the object towards the centre of a table region.
+impl super::GoalExpert {
+    pub(super) fn push(
+        &mut self,
+        world: &World,
+        obs: &Observation,
+        hand: &HandState,
+        object: &str,
+        region: &str,
+    ) -> Option<Command> {
+        let pose = obs.object(object)?;
+        let (lo, hi) = self.geometry[object].world_bounds(pose.position, pose.quaternion);
+        let r = world
+            .scene()
+            .spec
+            .regions
+            .iter()
+            .find(|r| r.name == region)?;
+        let target = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
+        self.last_target = Some([target[0], target[1], lo[2], lo[2]]);
+        Some(push_object(
+            hand,
+            lo,
+            hi,
+            target,
+            lo[2] + self.min_grasp_height,
+        ))
     }
 }
 

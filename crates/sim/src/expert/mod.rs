@@ -99,29 +99,6 @@ const BACK_OFF_CLEAR: f32 = 0.06;
 const FIXTURE_UP_CLEAR: f32 = 0.025;
 const FIXTURE_UP_XY: f32 = 0.04;
 
-/// Heights above the site of the hand's points checked against fixtures on a descending way
-/// across (m): the palm, the top of the hand and the wrist (link 7).
-const HAND_POINTS: [f32; 3] = [0.04, 0.09, 0.14];
-/// Distance from a fixture below which a hand point on the way counts as sweeping into it (m).
-const HAND_CLEAR: f32 = 0.03;
-
-/// Whether the open hand, moving in a straight line from the site `from` to `to` (down and
-/// across), passes within [`HAND_CLEAR`] of a fixture with its palm, its top or its wrist,
-/// at 8 points of the way (not the start).
-fn fixture_on_the_way(world: &World, from: [f32; 3], to: [f32; 3]) -> bool {
-    (1..=8).any(|k| {
-        let t = k as f32 / 8.0;
-        HAND_POINTS.iter().any(|h| {
-            let p = [
-                from[0] + t * (to[0] - from[0]),
-                from[1] + t * (to[1] - from[1]),
-                from[2] + t * (to[2] - from[2]) + h,
-            ];
-            clearance::fixture_distance(world, p, 0.1) < HAND_CLEAR
-        })
-    })
-}
-
 /// The goal-driven expert.
 #[derive(Debug, Clone)]
 pub struct GoalExpert {
@@ -315,7 +292,7 @@ impl GoalExpert {
                 cmd.goal = [s[0], s[1], s[2] + 0.05];
             } else if across > FIXTURE_UP_XY
                 && cmd.goal[2] < s[2] - 0.01
-                && fixture_on_the_way(world, s, cmd.goal)
+                && clearance::fixture_on_the_way(world, s, cmd.goal)
             {
                 // Going down across: the hand and the wrist above it would sweep into a
                 // fixture beside the way (a cabinet's top corner): across at this height
@@ -490,33 +467,6 @@ impl GoalExpert {
             }
             contact_skills::turn(hand, &view, pg.sign).map(|c| (c, None))
         }
-    }
-
-    fn push(
-        &mut self,
-        world: &World,
-        obs: &Observation,
-        hand: &HandState,
-        object: &str,
-        region: &str,
-    ) -> Option<Command> {
-        let pose = obs.object(object)?;
-        let (lo, hi) = self.geometry[object].world_bounds(pose.position, pose.quaternion);
-        let r = world
-            .scene()
-            .spec
-            .regions
-            .iter()
-            .find(|r| r.name == region)?;
-        let target = [0.5 * (r.rect[0] + r.rect[2]), 0.5 * (r.rect[1] + r.rect[3])];
-        self.last_target = Some([target[0], target[1], lo[2], lo[2]]);
-        Some(contact_skills::push_object(
-            hand,
-            lo,
-            hi,
-            target,
-            lo[2] + self.min_grasp_height,
-        ))
     }
 
     fn finish(&mut self, mut a: [f32; 7], noisy: bool) -> [f32; 7] {
