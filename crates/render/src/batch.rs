@@ -4,7 +4,8 @@
 use crate::camera::CameraView;
 use crate::error::RenderError;
 use crate::gpu::{CAMERA_UNIFORM_SIZE, Gpu, WORLD_VERTEX_SIZE, block_on};
-use crate::mesh::{Mesh, fingerprint, tessellate};
+use crate::gpu_vec::GpuVec;
+use crate::mesh::{Mesh, cached_mesh};
 use crate::target::Target;
 use bytemuck::{Pod, Zeroable};
 use phaselora_sim::rapier3d::glamx::{Mat4, Vec3};
@@ -40,39 +41,6 @@ struct WorldVertex {
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 struct CameraUniform {
     view_proj: [[f32; 4]; 4],
-}
-
-/// A growable GPU buffer.
-struct GpuVec {
-    buffer: Option<wgpu::Buffer>,
-    usage: wgpu::BufferUsages,
-    label: &'static str,
-}
-
-impl GpuVec {
-    fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
-        Self {
-            buffer: None,
-            usage: usage | wgpu::BufferUsages::COPY_DST,
-            label,
-        }
-    }
-    /// Uploads `bytes`; returns true when the buffer was reallocated.
-    fn upload(&mut self, gpu: &Gpu, bytes: &[u8]) -> bool {
-        let need = (bytes.len() as u64).max(256);
-        let grown = self.buffer.as_ref().is_none_or(|b| b.size() < need);
-        if grown {
-            self.buffer = Some(gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(self.label),
-                size: need.next_power_of_two(),
-                usage: self.usage,
-                mapped_at_creation: false,
-            }));
-        }
-        gpu.queue
-            .write_buffer(self.buffer.as_ref().expect("allocated"), 0, bytes);
-        grown
-    }
 }
 
 /// Everything that outlives a batch: the mesh cache and the GPU buffers and targets.
@@ -507,16 +475,6 @@ impl RenderState {
             }],
         })
     }
-}
-
-/// The fingerprint and drawn mesh of a leaf shape, tessellated on first use.
-fn cached_mesh(meshes: &mut HashMap<u64, Arc<Mesh>>, shape: &dyn Shape) -> (u64, Arc<Mesh>) {
-    let key = fingerprint(shape);
-    let mesh = meshes
-        .entry(key)
-        .or_insert_with(|| Arc::new(tessellate(shape).unwrap_or_default()))
-        .clone();
-    (key, mesh)
 }
 
 /// Appends `mesh` moved by the rigid transform `model`, in `color`.

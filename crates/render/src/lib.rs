@@ -23,6 +23,7 @@ pub mod camera;
 mod cull;
 pub mod error;
 mod gpu;
+mod gpu_vec;
 mod mesh;
 mod png_file;
 mod proxy;

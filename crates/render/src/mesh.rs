@@ -142,6 +142,19 @@ pub(crate) fn fingerprint(shape: &dyn Shape) -> u64 {
     h
 }
 
+/// The fingerprint and drawn mesh of a leaf shape, tessellated on first use.
+pub(crate) fn cached_mesh(
+    meshes: &mut std::collections::HashMap<u64, std::sync::Arc<Mesh>>,
+    shape: &dyn Shape,
+) -> (u64, std::sync::Arc<Mesh>) {
+    let key = fingerprint(shape);
+    let mesh = meshes
+        .entry(key)
+        .or_insert_with(|| std::sync::Arc::new(tessellate(shape).unwrap_or_default()))
+        .clone();
+    (key, mesh)
+}
+
 /// The triangles of a leaf shape (three vertices each), or `None` for compounds, which the
 /// caller walks part by part.
 pub(crate) fn tessellate(shape: &dyn Shape) -> Option<Mesh> {
