@@ -3,7 +3,7 @@
 //! exact box (at most [`AABB_TOLERANCE`] larger on each side).
 //!
 //! Rapier recomputes the box of every collider of every awake body at every physics step, and a
-//! convex polyhedron's box is a pass over all its vertices: the Panda's 10 link hulls hold 1,294
+//! convex polyhedron's box is a pass over all its vertices: the Panda's 11 hulls hold 1,277
 //! vertices, and that pass was 8-15 % of a LIBERO control step (25 physics steps) with random
 //! actions. Everything else (contacts, support points, ray casts, point queries, mass) is the
 //! hull's own: contacts are computed from the exact shape, and a wider box only lets the broad
@@ -22,7 +22,7 @@ use rapier3d::parry::shape::{
 use super::hull_simplify::simplified_hull_points;
 
 /// Tolerance (m) of the coarse vertex subset, and so how much larger than the exact box the
-/// world box may be on each side: 5 mm (the Panda's link hulls: 1,294 -> 345 vertices).
+/// world box may be on each side: 5 mm (the Panda's 11 hulls: 1,277 -> 345 vertices).
 pub const AABB_TOLERANCE: f32 = 5e-3;
 
 /// A convex hull with a cheap, conservative world box (module docs).
