@@ -21,8 +21,9 @@ fn scene(root: &str, suite: &str, id: usize) -> Arc<Scene> {
     Arc::new(Scene::load(&path).unwrap())
 }
 
-/// Runs the expert from init state `k`; returns (success, steps, phases seen).
-fn episode(s: Arc<Scene>, k: i64, limit: u32) -> (bool, u32, Vec<Phase>) {
+/// Runs the expert from init state `k`; returns (success, steps, (plan step, phase) seen, each
+/// change once).
+fn episode_steps(s: Arc<Scene>, k: i64, limit: u32) -> (bool, u32, Vec<(usize, Phase)>) {
     let mut env = TabletopEnv::new(s.clone()).unwrap();
     let mut opts = Info::new();
     opts.insert("init_state".into(), InfoValue::Int(k));
@@ -31,19 +32,27 @@ fn episode(s: Arc<Scene>, k: i64, limit: u32) -> (bool, u32, Vec<Phase>) {
         env.step(&DUMMY_ACTION).unwrap();
     }
     let mut expert = GoalExpert::for_scene(&s.spec).unwrap();
-    let mut phases = Vec::new();
+    let mut seen = Vec::new();
     for t in 0..limit {
         let a = expert.act(env.world().unwrap());
-        if let Some((_, p)) = expert.last()
-            && phases.last() != Some(&p)
+        if let Some(l) = expert.last()
+            && seen.last() != Some(&l)
         {
-            phases.push(p);
+            seen.push(l);
         }
         if env.step(&a).unwrap().terminated {
-            return (true, t + 1, phases);
+            return (true, t + 1, seen);
         }
     }
-    (false, limit, phases)
+    (false, limit, seen)
+}
+
+/// Runs the expert from init state `k`; returns (success, steps, phases seen).
+fn episode(s: Arc<Scene>, k: i64, limit: u32) -> (bool, u32, Vec<Phase>) {
+    let (ok, steps, seen) = episode_steps(s, k, limit);
+    let mut phases: Vec<Phase> = seen.into_iter().map(|(_, p)| p).collect();
+    phases.dedup();
+    (ok, steps, phases)
 }
 
 #[test]
@@ -72,28 +81,7 @@ fn moves_the_bowl_from_under_the_top_drawer_then_opens_it_and_puts_the_bowl_in()
     // the expert solves 48 of the 50 states, and state 0 is one of the two misses since the
     // physics changes of 2026-12-25 reordered contact pairs; state 1 succeeds under both.)
     let s = scene("scenes/libero", "libero_goal", 3);
-    let mut env = TabletopEnv::new(s.clone()).unwrap();
-    let mut opts = Info::new();
-    opts.insert("init_state".into(), InfoValue::Int(1));
-    env.reset(Some(0), Some(&opts)).unwrap();
-    for _ in 0..WAIT_STEPS {
-        env.step(&DUMMY_ACTION).unwrap();
-    }
-    let mut expert = GoalExpert::for_scene(&s.spec).unwrap();
-    let mut seen = Vec::new();
-    let mut ok = false;
-    for _ in 0..step_limit("libero_goal").unwrap() {
-        let a = expert.act(env.world().unwrap());
-        if let Some(l) = expert.last()
-            && seen.last() != Some(&l)
-        {
-            seen.push(l);
-        }
-        if env.step(&a).unwrap().terminated {
-            ok = true;
-            break;
-        }
-    }
+    let (ok, _, seen) = episode_steps(s, 1, step_limit("libero_goal").unwrap());
     assert!(ok, "not in the drawer; (step, phase) seen {seen:?}");
     let first = |step: usize, phase: Phase| seen.iter().position(|&l| l == (step, phase));
     let (set_down, pulled) = (first(0, Phase::Release), first(1, Phase::Pull));
